@@ -1,0 +1,97 @@
+cmake_minimum_required(VERSION 3.16)
+project(deform VERSION 0.1.0 LANGUAGES CXX)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(DEFORM_TOP_LEVEL ON)
+else()
+  set(DEFORM_TOP_LEVEL OFF)
+endif()
+
+option(DEFORM_BUILD_TESTS "Build deform's tests" ${DEFORM_TOP_LEVEL})
+option(DEFORM_BUILD_BENCH "Build deform's benchmarks" ${DEFORM_TOP_LEVEL})
+option(DEFORM_BUILD_EXAMPLES "Build deform's examples and tools" ${DEFORM_TOP_LEVEL})
+option(DEFORM_SANITIZE "Build tests with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(DEFORM_NATIVE "Compile tests/bench with -march=native (SIMD paths)" ON)
+
+include(GNUInstallDirs)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+# --- the library: header only ------------------------------------------------
+add_library(deform INTERFACE)
+add_library(deform::deform ALIAS deform)
+target_compile_features(deform INTERFACE cxx_std_17)
+target_include_directories(deform INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(deform INTERFACE Eigen3::Eigen)
+
+# CHOLMOD is optional for the core (OBJ, meshes, Procrustes); ARAP and the
+# implicit shape matching need it: link deform::cholmod to get it.
+find_package(CHOLMOD)
+if(CHOLMOD_FOUND)
+  add_library(deform_cholmod INTERFACE)
+  add_library(deform::cholmod ALIAS deform_cholmod)
+  set_target_properties(deform_cholmod PROPERTIES EXPORT_NAME cholmod)
+  target_link_libraries(deform_cholmod INTERFACE deform CHOLMOD::CHOLMOD)
+endif()
+
+# --- install + package config ---------------------------------------------------
+include(CMakePackageConfigHelpers)
+set(DEFORM_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/deform")
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(_deform_targets deform)
+if(CHOLMOD_FOUND)
+  list(APPEND _deform_targets deform_cholmod)
+endif()
+install(TARGETS ${_deform_targets} EXPORT deformTargets)
+install(EXPORT deformTargets NAMESPACE deform:: DESTINATION ${DEFORM_CMAKE_DIR})
+configure_package_config_file(cmake/deformConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/deformConfig.cmake"
+  INSTALL_DESTINATION ${DEFORM_CMAKE_DIR})
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/deformConfigVersion.cmake"
+  COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/deformConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/deformConfigVersion.cmake"
+  cmake/FindCHOLMOD.cmake
+  DESTINATION ${DEFORM_CMAKE_DIR})
+
+# --- project-internal build settings (never exported) ----------------------------
+if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
+  find_package(OpenMP)
+  add_library(deform_dev INTERFACE)
+  target_link_libraries(deform_dev INTERFACE deform)
+  target_compile_options(deform_dev INTERFACE -Wall -Wextra -Wpedantic)
+  if(CHOLMOD_FOUND)
+    target_link_libraries(deform_dev INTERFACE deform_cholmod)
+  endif()
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(deform_dev INTERFACE OpenMP::OpenMP_CXX)
+  endif()
+  if(DEFORM_NATIVE)
+    target_compile_options(deform_dev INTERFACE -march=native)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      # GCC 12 false positive inside its own AVX-512 intrinsics
+      # (_mm256_undefined_pd in avx512fintrin.h) when Eigen vectorizes.
+      target_compile_options(deform_dev INTERFACE -Wno-maybe-uninitialized)
+    endif()
+  endif()
+  if(DEFORM_SANITIZE)
+    target_compile_options(deform_dev INTERFACE -fsanitize=address,undefined
+      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(deform_dev INTERFACE -fsanitize=address,undefined)
+  endif()
+endif()
+
+if(DEFORM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DEFORM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(DEFORM_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()

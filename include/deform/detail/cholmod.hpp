@@ -1,0 +1,207 @@
+// A small RAII wrapper over CHOLMOD's sparse Cholesky, shared by ARAP and the
+// implicit shape-matching integrator. Link deform::cholmod to use it.
+//
+// Design: the symbolic analysis and the numeric factor are separate steps
+// (`analyze`, `factorize`), so callers that keep a sparsity pattern refactor
+// without re-ordering; `solve` reuses CHOLMOD workspaces (cholmod_solve2), so
+// repeated solves with the same number of right-hand sides allocate nothing.
+#pragma once
+
+#include <cholmod.h>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <cstring>
+#include <string>
+#include <utility>
+
+#include "deform/status.hpp"
+
+namespace deform {
+
+/// Which CHOLMOD factorization to use. Supernodal runs dense BLAS kernels on
+/// supernodes and wins on large 3D-like patterns when BLAS is optimized
+/// (OpenBLAS); simplicial has less overhead on small or 2D-like patterns.
+enum class CholmodMode {
+  Auto,        ///< CHOLMOD's own choice from the analysis (flop count per nonzero)
+  Simplicial,  ///< up-looking LDL^T
+  Supernodal   ///< supernodal LL^T (BLAS-3)
+};
+
+namespace detail {
+
+class CholmodLLT {
+ public:
+  using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+  CholmodLLT() { start(); }
+  ~CholmodLLT() { release(); }
+  CholmodLLT(const CholmodLLT&) = delete;
+  CholmodLLT& operator=(const CholmodLLT&) = delete;
+  CholmodLLT(CholmodLLT&& other) noexcept { start(); swap(other); }
+  CholmodLLT& operator=(CholmodLLT&& other) noexcept {
+    swap(other);
+    return *this;
+  }
+
+  /// Swaps everything, including the CHOLMOD common. Used to build a new
+  /// factor aside and commit it only on success (the old one stays usable).
+  void swap(CholmodLLT& other) noexcept {
+    std::swap(common_, other.common_);
+    std::swap(factor_, other.factor_);
+    std::swap(X_, other.X_);
+    std::swap(Y_, other.Y_);
+    std::swap(E_, other.E_);
+    std::swap(n_, other.n_);
+    std::swap(factorizations_, other.factorizations_);
+    std::swap(analyses_, other.analyses_);
+    std::swap(mode_, other.mode_);
+    std::swap(numeric_ok_, other.numeric_ok_);
+  }
+
+  void set_mode(CholmodMode mode) noexcept { mode_ = mode; }
+  CholmodMode mode() const noexcept { return mode_; }
+
+  /// Symbolic analysis (fill-reducing ordering) of the pattern of A.
+  /// A: n by n, symmetric; only its lower triangle is read.
+  Status analyze(const SparseMatrix& A) {
+    if (A.rows() != A.cols()) return Status::invalid_input("CHOLMOD: matrix is not square");
+    if (!A.isCompressed()) return Status::invalid_input("CHOLMOD: matrix is not compressed");
+    free_factor();
+    common_.supernodal = mode_ == CholmodMode::Simplicial    ? CHOLMOD_SIMPLICIAL
+                         : mode_ == CholmodMode::Supernodal ? CHOLMOD_SUPERNODAL
+                                                             : CHOLMOD_AUTO;
+    cholmod_sparse a = view(A);
+    factor_ = cholmod_analyze(&a, &common_);
+    if (!factor_ || common_.status < CHOLMOD_OK) {
+      free_factor();
+      return failure("CHOLMOD analysis failed");
+    }
+    n_ = A.rows();
+    ++analyses_;
+    return Status::Ok();
+  }
+
+  /// Numeric factorization of A, whose pattern must match the analyzed one.
+  Status factorize(const SparseMatrix& A) {
+    if (!factor_) return Status::not_initialized("CHOLMOD: factorize before analyze");
+    if (A.rows() != n_ || A.cols() != n_) return Status::invalid_input("CHOLMOD: size changed since analyze");
+    numeric_ok_ = false;
+    cholmod_sparse a = view(A);
+    const int ok = cholmod_factorize(&a, factor_, &common_);
+    ++factorizations_;
+    if (!ok || common_.status == CHOLMOD_NOT_POSDEF ||
+        static_cast<Eigen::Index>(factor_->minor) < n_) {
+      return Status::numerical_issue("CHOLMOD: matrix is not positive definite (pivot " +
+                                     std::to_string(factor_->minor) + " of " + std::to_string(n_) +
+                                     ")");
+    }
+    if (common_.status < CHOLMOD_OK) return failure("CHOLMOD factorization failed");
+    numeric_ok_ = true;
+    return Status::Ok();
+  }
+
+  Status compute(const SparseMatrix& A) {
+    Status s = analyze(A);
+    if (!s.ok()) return s;
+    return factorize(A);
+  }
+
+  bool ready() const noexcept { return factor_ && numeric_ok_; }
+  Eigen::Index size() const noexcept { return n_; }
+  /// Numeric factorizations done so far (a test hook: solves must not add any).
+  int factorizations() const noexcept { return factorizations_; }
+  int analyses() const noexcept { return analyses_; }
+  bool is_supernodal() const noexcept { return factor_ && factor_->is_super; }
+  /// Nonzeros in the factor L (fill), for reports.
+  double factor_nonzeros() const noexcept { return common_.lnz; }
+
+  /// Solves A X = B. B and X are n by k, column-major and contiguous. After
+  /// the first call with a given k, no memory is allocated.
+  Status solve(const double* B, double* X, Eigen::Index k) {
+    if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
+    cholmod_dense b;
+    b.nrow = static_cast<size_t>(n_);
+    b.ncol = static_cast<size_t>(k);
+    b.nzmax = b.nrow * b.ncol;
+    b.d = b.nrow;
+    b.x = const_cast<double*>(B);
+    b.z = nullptr;
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_solve2(CHOLMOD_A, factor_, &b, nullptr, &X_, nullptr, &Y_, &E_, &common_) ||
+        common_.status < CHOLMOD_OK) {
+      return failure("CHOLMOD solve failed");
+    }
+    std::memcpy(X, X_->x, sizeof(double) * b.nzmax);
+    return Status::Ok();
+  }
+
+  Status solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X) {
+    if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
+    if (B.rows() != n_) return Status::invalid_input("CHOLMOD: right-hand side has the wrong size");
+    if (X.rows() != B.rows() || X.cols() != B.cols()) X.resize(B.rows(), B.cols());
+    return solve(B.data(), X.data(), B.cols());
+  }
+
+  /// Advanced use (row updates): the raw factor and common.
+  cholmod_factor* factor() noexcept { return factor_; }
+  cholmod_common* common() noexcept { return &common_; }
+
+ private:
+  void start() {
+    cholmod_start(&common_);
+    common_.print = 0;  // the library never prints
+    common_.error_handler = nullptr;
+  }
+  void free_factor() {
+    if (factor_) cholmod_free_factor(&factor_, &common_);
+    if (X_) cholmod_free_dense(&X_, &common_);
+    if (Y_) cholmod_free_dense(&Y_, &common_);
+    if (E_) cholmod_free_dense(&E_, &common_);
+    factor_ = nullptr;
+    numeric_ok_ = false;
+    n_ = 0;
+  }
+  void release() {
+    free_factor();
+    cholmod_finish(&common_);
+  }
+  Status failure(const char* what) const {
+    const bool oom = common_.status == CHOLMOD_OUT_OF_MEMORY || common_.status == CHOLMOD_TOO_LARGE;
+    return Status(oom ? StatusCode::OutOfMemory : StatusCode::NumericalIssue,
+                  std::string(what) + " (CHOLMOD status " + std::to_string(common_.status) + ")");
+  }
+  static cholmod_sparse view(const SparseMatrix& A) {
+    cholmod_sparse a;
+    a.nrow = static_cast<size_t>(A.rows());
+    a.ncol = static_cast<size_t>(A.cols());
+    a.nzmax = static_cast<size_t>(A.nonZeros());
+    a.p = const_cast<int*>(A.outerIndexPtr());
+    a.i = const_cast<int*>(A.innerIndexPtr());
+    a.nz = nullptr;
+    a.x = const_cast<double*>(A.valuePtr());
+    a.z = nullptr;
+    a.stype = -1;  // symmetric, lower triangle used
+    a.itype = CHOLMOD_INT;
+    a.xtype = CHOLMOD_REAL;
+    a.dtype = CHOLMOD_DOUBLE;
+    a.sorted = 1;
+    a.packed = 1;
+    return a;
+  }
+
+  cholmod_common common_{};
+  cholmod_factor* factor_ = nullptr;
+  cholmod_dense* X_ = nullptr;
+  cholmod_dense* Y_ = nullptr;
+  cholmod_dense* E_ = nullptr;
+  Eigen::Index n_ = 0;
+  int factorizations_ = 0;
+  int analyses_ = 0;
+  CholmodMode mode_ = CholmodMode::Auto;
+  bool numeric_ok_ = false;
+};
+
+}  // namespace detail
+}  // namespace deform

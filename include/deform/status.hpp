@@ -1,0 +1,66 @@
+// deform: one status type for every fallible call in the library.
+#pragma once
+
+#include <string>
+#include <utility>
+
+namespace deform {
+
+/// What went wrong, if anything. Every fallible call reports through `Status`;
+/// the library never prints, aborts or lets an exception escape its API.
+enum class StatusCode {
+  Ok = 0,          ///< success
+  InvalidInput,    ///< the caller's data violates a documented precondition
+  IoError,         ///< a file could not be opened, read or written
+  NumericalIssue,  ///< a factorization failed or a non-finite value appeared
+  NotConverged,    ///< an iteration cap was hit before the tolerance
+  NotInitialized,  ///< a solver was used before a successful compute()
+  OutOfMemory      ///< an allocation failed (std::bad_alloc was caught)
+};
+
+/// Short name of a code, e.g. "InvalidInput".
+inline const char* to_string(StatusCode code) noexcept {
+  switch (code) {
+    case StatusCode::Ok: return "Ok";
+    case StatusCode::InvalidInput: return "InvalidInput";
+    case StatusCode::IoError: return "IoError";
+    case StatusCode::NumericalIssue: return "NumericalIssue";
+    case StatusCode::NotConverged: return "NotConverged";
+    case StatusCode::NotInitialized: return "NotInitialized";
+    case StatusCode::OutOfMemory: return "OutOfMemory";
+  }
+  return "Unknown";
+}
+
+/// A code plus a human-readable message naming the problem (line number,
+/// face index, cluster, ...). A default-constructed Status is Ok.
+class Status {
+ public:
+  Status() = default;
+  Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
+
+  static Status Ok() { return Status(); }
+  static Status invalid_input(std::string m) { return {StatusCode::InvalidInput, std::move(m)}; }
+  static Status io_error(std::string m) { return {StatusCode::IoError, std::move(m)}; }
+  static Status numerical_issue(std::string m) { return {StatusCode::NumericalIssue, std::move(m)}; }
+  static Status not_converged(std::string m) { return {StatusCode::NotConverged, std::move(m)}; }
+  static Status not_initialized(std::string m) { return {StatusCode::NotInitialized, std::move(m)}; }
+  static Status out_of_memory(std::string m) { return {StatusCode::OutOfMemory, std::move(m)}; }
+
+  bool ok() const noexcept { return code_ == StatusCode::Ok; }
+  explicit operator bool() const noexcept { return ok(); }
+  StatusCode code() const noexcept { return code_; }
+  const std::string& message() const noexcept { return message_; }
+
+  /// "Ok" or "InvalidInput: <message>".
+  std::string to_string() const {
+    if (ok()) return "Ok";
+    return std::string(deform::to_string(code_)) + ": " + message_;
+  }
+
+ private:
+  StatusCode code_ = StatusCode::Ok;
+  std::string message_;
+};
+
+}  // namespace deform

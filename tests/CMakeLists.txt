@@ -1,0 +1,36 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(deform_catch_main STATIC catch_main.cpp)
+target_link_libraries(deform_catch_main PUBLIC Catch2::Catch2 deform_dev)
+target_include_directories(deform_catch_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# Where the real-world meshes live (../shared/meshes beside the checkout).
+# Tests that need them skip with a message when the folder is absent.
+get_filename_component(DEFORM_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+target_compile_definitions(deform_catch_main PUBLIC
+  DEFORM_SHARED_DIR="${DEFORM_SHARED_DIR}")
+
+# Every tests/**/<name>_test.cpp becomes the executable test_<dir>_<name>;
+# each TEST_CASE is its own ctest entry, so a failure is named by case.
+file(GLOB_RECURSE DEFORM_TEST_SOURCES CONFIGURE_DEPENDS
+  RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+list(FILTER DEFORM_TEST_SOURCES EXCLUDE REGEX "^consumer/")
+foreach(src IN LISTS DEFORM_TEST_SOURCES)
+  string(REGEX REPLACE "_test\\.cpp$" "" name "${src}")
+  string(REPLACE "/" "_" name "test_${name}")
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE deform_catch_main)
+  catch_discover_tests(${name} TEST_PREFIX "${name}: "
+    PROPERTIES SKIP_RETURN_CODE 4)
+endforeach()
+
+# find_package(deform) from an installed tree, used by a tiny consumer project.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_COMMAND}
+    -DDEFORM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DDEFORM_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
