@@ -37,4 +37,19 @@ void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<S
   for (std::size_t i = 0; i < n; ++i) R[i] = closest_rotation<Scalar, Dim>(M[i], method);
 }
 
+/// Warm-started form (stub: cold for now).
+template <class Scalar, int Dim>
+Eigen::Matrix<Scalar, Dim, Dim> closest_rotation_warm(const Eigen::Matrix<Scalar, Dim, Dim>& M,
+                                                      const Eigen::Matrix<Scalar, Dim, Dim>& R_prev) {
+  (void)R_prev;
+  return closest_rotation<Scalar, Dim>(M);
+}
+
+/// Batch warm start: R_inout holds last step's rotations on entry.
+template <class Scalar, int Dim>
+void closest_rotations_warm(const Eigen::Matrix<Scalar, Dim, Dim>* M,
+                            Eigen::Matrix<Scalar, Dim, Dim>* R_inout, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) R_inout[i] = closest_rotation_warm<Scalar, Dim>(M[i], R_inout[i]);
+}
+
 }  // namespace deform
