@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Builds the benchmarks in Release, runs every bench binary, then every peer
+# script (PyPI libigl, when installed), then regenerates every chart.
+# Usage: bench/run_all.sh [--quick|--full] [--out DIR]   (default DIR: docs/results)
+# Sizes: --quick is a smoke run (minutes); the default finishes in under 15
+# minutes on 2 cores; --full goes up to 1M vertices.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+size=""
+out=docs/results
+while (($#)); do
+  case "$1" in
+    --quick|--full) size=$1 ;;
+    --out) out=$2; shift ;;
+    *) echo "usage: bench/run_all.sh [--quick|--full] [--out DIR]" >&2; exit 2 ;;
+  esac
+  shift
+done
+mkdir -p "$out"
+bash tools/install_deps.sh
+build=build-bench
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEFORM_BUILD_TESTS=OFF >/dev/null
+cmake --build "$build" --parallel "$(nproc)"
+start=$(date +%s)
+for exe in "$build"/bench/bench_*; do
+  [ -x "$exe" ] || continue
+  echo "[bench] $(basename "$exe") $size" >&2
+  "$exe" $size --out "$out"
+done
+# Peers: python3 with PyPI libigl (pip install libigl). Skipped with a note if absent.
+if python3 -c "import igl" 2>/dev/null; then
+  for py in bench/peer_*.py; do
+    [ -f "$py" ] || continue
+    echo "[peer] $(basename "$py") $size" >&2
+    python3 "$py" $size --out "$out"
+  done
+else
+  echo "[peer] skipped: PyPI libigl is not installed for python3 (pip install libigl)" >&2
+  echo "libigl not installed; peer measurements skipped" > "$out/peers_skipped.txt"
+fi
+plot_python=/usr/bin/python3
+"$plot_python" -c "import matplotlib" 2>/dev/null || plot_python=python3
+for py in bench/plot_*.py; do
+  [ -f "$py" ] || continue
+  echo "[chart] $(basename "$py")" >&2
+  "$plot_python" "$py" --out "$out"
+done
+echo "[bench] done in $(( $(date +%s) - start )) s; results and charts in $out" >&2
