@@ -1,0 +1,585 @@
+// As-rigid-as-possible deformation (Sorkine & Alexa 2007), local-global.
+//
+//   E(U, R) = sum_k sum_{(i,j) in cell k} w_ij |(u_i - u_j) - R_k (v_i - v_j)|^2
+//
+// over vertex positions U and per-cell rotations R, with handle vertices fixed
+// to targets. Local step: R_k = closest rotation to the cell's covariance
+// (deform::closest_rotations, batch). Global step: L U = b(R), L the cotangent
+// Laplacian with the fixed vertices' rows replaced by identity rows; L depends
+// on neither U nor R, so it is factored once (CHOLMOD, in double) and each
+// iteration is one solve with Dim right-hand sides. Link deform::cholmod.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <Eigen/StdVector>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "deform/detail/arap_anderson.hpp"
+#include "deform/detail/arap_operator.hpp"
+#include "deform/detail/cholmod.hpp"
+#include "deform/detail/cotangent.hpp"
+#include "deform/detail/guard.hpp"
+#include "deform/procrustes.hpp"
+#include "deform/status.hpp"
+
+namespace deform {
+
+/// Which rotation cells and edge sets make up the energy.
+enum class ArapEnergy {
+  Spokes,         ///< one rotation per vertex, its one-ring edges (Sorkine & Alexa 2007, eq. 3)
+  SpokesAndRims,  ///< per vertex, plus the rim edges of its one-ring simplices (Chao et al. 2010; libigl's default for surfaces)
+  Elements        ///< one rotation per triangle (2D or 3D) or tetrahedron
+};
+
+/// What to do with a connected component that holds no handle (its system is singular).
+enum class UnhandledComponents {
+  Error,       ///< compute() fails and names the component
+  KeepInPlace  ///< the component is left out of the problem: its rows of U are not touched
+};
+
+/// Fixed-point acceleration of the local-global iteration.
+enum class ArapAcceleration {
+  None,     ///< plain local-global (monotone)
+  Anderson  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
+};
+
+struct ArapOptions {
+  /// Energy; default SpokesAndRims (as libigl for triangle meshes in 3D).
+  ArapEnergy energy = ArapEnergy::SpokesAndRims;
+  /// Iteration cap of solve(); default 100.
+  int max_iterations = 100;
+  /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
+  double tolerance = 1e-6;
+  /// Default None (plain local-global).
+  ArapAcceleration acceleration = ArapAcceleration::None;
+  /// Anderson window m (past iterates mixed), 1..16; default 5.
+  int anderson_window = 5;
+  /// CHOLMOD factorization; default Auto (CHOLMOD decides from the analysis).
+  CholmodMode cholmod_mode = CholmodMode::Auto;
+  /// Run the local step and right-hand side with OpenMP; default true.
+  bool parallel = true;
+  /// OpenMP threads; 0 (default) uses omp_get_max_threads().
+  int threads = 0;
+  /// Clamp negative cotangent weights to 0 (obtuse meshes); default false (as libigl).
+  bool clamp_negative_weights = false;
+  /// A simplex is degenerate (skipped, counted) when 2 * area <= this * sum of
+  /// squared edges (tets: |det| <= this * longest edge^3); default 1e-12.
+  double degenerate_tolerance = 1e-12;
+  /// Components without a handle; default Error.
+  UnhandledComponents unhandled_components = UnhandledComponents::Error;
+  /// Region of interest: vertex indices that may move; empty (default) = all.
+  /// Vertices outside stay at their rest positions V; only simplices that
+  /// affect the ROI are kept, so the factor is of the ROI's size.
+  std::vector<int> roi;
+  /// Closest-rotation method of the local step; default Fast.
+  RotationMethod rotation_method = RotationMethod::Fast;
+};
+
+/// Result of ArapSolver::solve.
+struct ArapResult {
+  Status status;                      ///< Ok, or why not (U is untouched then)
+  int iterations = 0;                 ///< local-global iterations done
+  bool converged = false;             ///< the tolerance was met
+  double energy = 0;                  ///< energy of the returned U (optimal rotations)
+  double initial_energy = 0;          ///< energy of the initial guess (handles at targets)
+  std::vector<double> energy_history; ///< energy after each iteration
+  int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard
+};
+
+namespace detail {
+
+/// Connected components of the vertex graph of simplices S (ns by nv,
+/// flattened) over n vertices; unreferenced vertices are singletons.
+/// Components are numbered by their smallest vertex. Returns the count.
+inline int simplex_components(const int* S, std::size_t ns, int nv, int n, std::vector<int>& comp) {
+  std::vector<int> parent(static_cast<std::size_t>(n));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (std::size_t s = 0; s < ns; ++s)
+    for (int a = 1; a < nv; ++a) {
+      const int r0 = root(S[s * nv]), r1 = root(S[s * nv + a]);
+      if (r0 != r1) parent[std::max(r0, r1)] = std::min(r0, r1);
+    }
+  comp.assign(static_cast<std::size_t>(n), -1);
+  int count = 0;
+  for (int v = 0; v < n; ++v) {
+    const int r = root(v);
+    if (comp[r] < 0) comp[r] = count++;
+    comp[v] = comp[r];
+  }
+  return count;
+}
+
+inline int arap_thread_count(const ArapOptions& o) {
+#ifdef _OPENMP
+  if (!o.parallel) return 1;
+  return o.threads > 0 ? o.threads : omp_get_max_threads();
+#else
+  (void)o;
+  return 1;
+#endif
+}
+
+/// f(begin, end) over [0, n) split in static chunks; returns the sum of f's results.
+template <class F>
+double parallel_sum(int n, int threads, F&& f) {
+#ifdef _OPENMP
+  if (threads > 1 && n >= 4096) {
+    double total = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+    {
+      const long T = omp_get_num_threads(), t = omp_get_thread_num();
+      total += f(static_cast<int>(n * t / T), static_cast<int>(n * (t + 1) / T));
+    }
+    return total;
+  }
+#else
+  (void)threads;
+#endif
+  return f(0, n);
+}
+
+}  // namespace detail
+
+/// ARAP deformation of a triangle mesh (Dim 2 or 3) or tet mesh (Dim 3).
+/// Scalar (float or double) is used for positions and rotations; the
+/// Laplacian is factored in double.
+template <class Scalar, int Dim>
+class ArapSolver {
+  static_assert(Dim == 2 || Dim == 3, "ArapSolver: Dim is 2 or 3");
+
+ public:
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
+  using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
+  ArapSolver() = default;
+
+  /// V: #V by Dim rest positions. F: #F by 3 (triangles) or #F by 4 (tets,
+  /// Dim 3), indices into V. handles: vertex indices fixed to targets in
+  /// solve(). Builds weights and the Laplacian and factors it. On failure
+  /// info() says why and the previous good state (if any) stays usable.
+  /// On success info() is Ok; its message lists what was skipped, if anything.
+  template <class DerivedV, class DerivedF>
+  ArapSolver& compute(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
+                      const std::vector<int>& handles, const ArapOptions& options = {}) {
+    Model trial;
+    const Status s = detail::guarded([&] { return build(V, F, handles, options, trial); });
+    if (s.ok()) {
+      std::swap(model_, trial);
+      ready_ = true;
+    }
+    info_ = s;
+    return *this;
+  }
+
+  /// Status of the last compute().
+  const Status& info() const { return info_; }
+
+  /// handle_positions: #handles by Dim targets (in the order of `handles`).
+  /// U: #V by Dim; the initial guess on entry (rows of free vertices), the
+  /// result on exit. Rows of vertices outside the problem (outside the ROI,
+  /// unreferenced, or of a component kept in place) are not touched. On
+  /// failure U is untouched. Reuses the factorization.
+  template <class DerivedP, class DerivedU>
+  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>& U) {
+    ArapResult result;
+    result.status = detail::guarded([&] { return run(handle_positions, U, result); });
+    return result;
+  }
+  /// Overload for temporaries such as Eigen::Map or a block.
+  template <class DerivedP, class DerivedU>
+  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>&& U) {
+    return solve(handle_positions, U);
+  }
+
+  /// Energy of U (#V by Dim) with optimal rotations, over the cells of the
+  /// problem. NaN if the solver is not ready or U has the wrong shape.
+  template <class DerivedU>
+  double energy(const Eigen::MatrixBase<DerivedU>& U) const {
+    if (!ready_ || U.rows() != model_.n_input || U.cols() != Dim) return std::numeric_limits<double>::quiet_NaN();
+    const auto& op = model_.op;
+    std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
+    for (int i = 0; i < op.n; ++i)
+      for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
+    std::vector<Mat, Eigen::aligned_allocator<Mat>> M(static_cast<std::size_t>(op.n_cells)), R(M.size());
+    std::vector<unsigned char> none(static_cast<std::size_t>(op.n), 0);
+    return evaluate(x.data(), M.data(), R.data(), none.data(), nullptr, nullptr);
+  }
+
+  /// Numeric factorizations done by the current factor (a test hook).
+  int factorizations() const { return model_.llt.factorizations(); }
+  /// Unknowns of the global step (free vertices) and rotation cells.
+  int free_vertices() const { return model_.n_free; }
+  int cells() const { return model_.op.n_cells; }
+  /// Size of the factored system (free + fixed vertices of the problem).
+  int system_size() const { return model_.op.n; }
+  /// Degenerate simplices skipped by the last successful compute().
+  int degenerate_simplices() const { return model_.degenerate; }
+  bool is_supernodal() const { return model_.llt.is_supernodal(); }
+
+ private:
+  struct Model {
+    int n_input = 0;  // #V
+    int nv = 3;       // corners per simplex
+    int n_free = 0;
+    int threads = 1;
+    int degenerate = 0;
+    ArapOptions opts;
+    std::vector<int> handles;
+    std::vector<int> act2glob;          // active -> input vertex
+    std::vector<int> handle_act;        // per handle: active index or -1
+    std::vector<unsigned char> free;    // per active vertex
+    std::vector<double> rest;           // active rest positions, n by Dim row-major
+    detail::ArapOperator<Scalar, Dim> op;
+    detail::CholmodLLT llt;
+    // Per-solve buffers, allocated in compute().
+    std::vector<Scalar> x, g;            // n by Dim, row-major
+    std::vector<double> B, X, bfix;      // n by Dim, column-major
+    std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
+    detail::Anderson<Scalar> aa;
+  };
+
+  template <class DerivedV, class DerivedF>
+  static Status build(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
+                      const std::vector<int>& handles, const ArapOptions& o, Model& m) {
+    using std::to_string;
+    using VecD = Eigen::Matrix<double, Dim, 1>;
+    const Eigen::Index nV = V.rows(), nF = F.rows();
+    if (nV == 0) return Status::invalid_input("ARAP: empty mesh (V has no rows)");
+    if (nF == 0) return Status::invalid_input("ARAP: empty mesh (F has no rows)");
+    if (V.cols() != Dim) return Status::invalid_input("ARAP: V must be #V by " + to_string(Dim) + ", got " + to_string(V.cols()) + " columns");
+    if (F.cols() != 3 && !(F.cols() == 4 && Dim == 3))
+      return Status::invalid_input("ARAP: F must be #F by 3 (triangles) or, in 3D, #F by 4 (tets); got " + to_string(F.cols()) + " columns");
+    if (nV >= std::numeric_limits<int>::max() / 16) return Status::invalid_input("ARAP: too many vertices");
+    if (o.max_iterations < 0 || !(o.tolerance >= 0)) return Status::invalid_input("ARAP: max_iterations and tolerance must be >= 0");
+    const int n = static_cast<int>(nV), nv = static_cast<int>(F.cols()), ne = detail::simplex_edge_count(nv);
+    const std::size_t ns = static_cast<std::size_t>(nF);
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < Dim; ++d)
+        if (!std::isfinite(static_cast<double>(V(i, d))))
+          return Status::invalid_input("ARAP: V(" + to_string(i) + ", " + to_string(d) + ") is not finite");
+    std::vector<int> S(ns * nv);
+    for (std::size_t s = 0; s < ns; ++s)
+      for (int c = 0; c < nv; ++c) {
+        const auto idx = F(static_cast<Eigen::Index>(s), c);
+        if (idx < 0 || idx >= nV)
+          return Status::invalid_input("ARAP: F(" + to_string(s) + ", " + to_string(c) + ") = " + to_string(static_cast<long long>(idx)) +
+                                       " is out of range [0, " + to_string(n) + ")");
+        S[s * nv + c] = static_cast<int>(idx);
+      }
+    std::vector<int> handle_of(static_cast<std::size_t>(n), -1);
+    for (std::size_t h = 0; h < handles.size(); ++h) {
+      const int v = handles[h];
+      if (v < 0 || v >= n)
+        return Status::invalid_input("ARAP: handle " + to_string(h) + " (vertex " + to_string(v) + ") is out of range [0, " + to_string(n) + ")");
+      if (handle_of[v] >= 0)
+        return Status::invalid_input("ARAP: vertex " + to_string(v) + " is repeated: handles " + to_string(handle_of[v]) + " and " + to_string(h));
+      handle_of[v] = static_cast<int>(h);
+    }
+    std::vector<unsigned char> in_roi(static_cast<std::size_t>(n), o.roi.empty() ? 1 : 0);
+    for (std::size_t r = 0; r < o.roi.size(); ++r) {
+      const int v = o.roi[r];
+      if (v < 0 || v >= n)
+        return Status::invalid_input("ARAP: roi[" + to_string(r) + "] = " + to_string(v) + " is out of range [0, " + to_string(n) + ")");
+      in_roi[v] = 1;
+    }
+
+    // Cotangent weights; degenerate simplices are skipped.
+    std::vector<double> w(ns * ne);
+    std::vector<unsigned char> good(ns);
+    int degenerate = 0;
+    long long first_degenerate = -1;
+    for (std::size_t s = 0; s < ns; ++s) {
+      VecD p[4];
+      for (int c = 0; c < nv; ++c) p[c] = V.row(S[s * nv + c]).transpose().template cast<double>();
+      good[s] = detail::simplex_cotangent_weights<Dim>(nv, p, o.degenerate_tolerance, &w[s * ne]);
+      if (!good[s]) {
+        if (first_degenerate < 0) first_degenerate = static_cast<long long>(s);
+        ++degenerate;
+      } else if (o.clamp_negative_weights) {
+        for (int e = 0; e < ne; ++e) w[s * ne + e] = std::max(w[s * ne + e], 0.0);
+      }
+    }
+    std::vector<int> Sg;  // good simplices
+    std::vector<std::size_t> good_index;
+    Sg.reserve(S.size());
+    for (std::size_t s = 0; s < ns; ++s)
+      if (good[s]) {
+        Sg.insert(Sg.end(), S.begin() + s * nv, S.begin() + (s + 1) * nv);
+        good_index.push_back(s);
+      }
+    const std::size_t nsg = good_index.size();
+
+    // A component entirely inside the ROI without a handle is singular.
+    std::vector<int> comp;
+    const int ncomp = detail::simplex_components(Sg.data(), nsg, nv, n, comp);
+    std::vector<int> comp_size(ncomp, 0), comp_first(ncomp, -1);
+    std::vector<unsigned char> comp_anchored(ncomp, 0);
+    std::vector<unsigned char> referenced(static_cast<std::size_t>(n), 0);
+    for (int v : Sg) referenced[v] = 1;
+    for (int v = 0; v < n; ++v) {
+      const int c = comp[v];
+      if (comp_first[c] < 0) comp_first[c] = v;
+      ++comp_size[c];
+      if (handle_of[v] >= 0 || !in_roi[v]) comp_anchored[c] = 1;
+    }
+    std::vector<unsigned char> excluded(ncomp, 0);
+    int n_excluded = 0;
+    for (int c = 0; c < ncomp; ++c) {
+      if (comp_anchored[c]) continue;
+      if (o.unhandled_components == UnhandledComponents::KeepInPlace) {
+        excluded[c] = 1;
+        ++n_excluded;
+        continue;
+      }
+      const int v = comp_first[c];
+      if (!referenced[v])
+        return Status::invalid_input("ARAP: vertex " + to_string(v) + " is referenced by no" +
+                                     (degenerate ? " non-degenerate" : "") + " simplex and is not a handle "
+                                     "(the system is singular; UnhandledComponents::KeepInPlace leaves such vertices in place)");
+      return Status::invalid_input("ARAP: connected component " + to_string(c) + " of " + to_string(ncomp) + " (" +
+                                   to_string(comp_size[c]) + " vertices, including vertex " + to_string(v) +
+                                   ") has no handle: the system is singular (add a handle there, or set "
+                                   "ArapOptions::unhandled_components = KeepInPlace)");
+    }
+
+    // Free vertices; simplices that affect them; the active vertex set.
+    const detail::CellModel model = o.energy == ArapEnergy::Spokes          ? detail::CellModel::Spokes
+                                    : o.energy == ArapEnergy::SpokesAndRims ? detail::CellModel::SpokesAndRims
+                                                                             : detail::CellModel::Elements;
+    std::vector<unsigned char> is_free(static_cast<std::size_t>(n), 0), near(static_cast<std::size_t>(n), 0);
+    for (int v = 0; v < n; ++v) is_free[v] = in_roi[v] && handle_of[v] < 0 && !excluded[comp[v]] && referenced[v];
+    auto touches = [&](const std::vector<unsigned char>& flag, std::size_t s) {
+      for (int c = 0; c < nv; ++c)
+        if (flag[Sg[s * nv + c]]) return true;
+      return false;
+    };
+    if (model == detail::CellModel::Elements) {
+      near = is_free;
+    } else {  // a vertex cell matters if it touches a free vertex
+      for (std::size_t s = 0; s < nsg; ++s)
+        if (touches(is_free, s))
+          for (int c = 0; c < nv; ++c) near[Sg[s * nv + c]] = 1;
+    }
+    std::vector<int> glob2act(static_cast<std::size_t>(n), -1);
+    std::vector<int> Sa;
+    std::vector<double> wa;
+    m.act2glob.clear();
+    for (std::size_t s = 0; s < nsg; ++s) {
+      if (!touches(near, s)) continue;
+      for (int c = 0; c < nv; ++c) {
+        const int v = Sg[s * nv + c];
+        if (glob2act[v] < 0) {
+          glob2act[v] = static_cast<int>(m.act2glob.size());
+          m.act2glob.push_back(v);
+        }
+        Sa.push_back(glob2act[v]);
+      }
+      wa.insert(wa.end(), w.begin() + good_index[s] * ne, w.begin() + (good_index[s] + 1) * ne);
+    }
+    const int na = static_cast<int>(m.act2glob.size());
+    m.rest.resize(static_cast<std::size_t>(na) * Dim);
+    m.free.assign(static_cast<std::size_t>(na), 0);
+    m.n_free = 0;
+    for (int i = 0; i < na; ++i) {
+      const int v = m.act2glob[i];
+      for (int d = 0; d < Dim; ++d) m.rest[i * Dim + d] = static_cast<double>(V(v, d));
+      m.free[i] = is_free[v];
+      m.n_free += is_free[v];
+    }
+    m.handle_act.resize(handles.size());
+    for (std::size_t h = 0; h < handles.size(); ++h) m.handle_act[h] = glob2act[handles[h]];
+
+    detail::build_arap_operator<Scalar, Dim>(model, Sa.data(), Sa.size() / nv, nv, wa.data(), m.rest.data(), na, m.op);
+
+    // The system: L on free rows and columns, identity on fixed ones (lower triangle, CSC).
+    const auto& P = m.op.L;
+    using SpMat = detail::CholmodLLT::SparseMatrix;
+    SpMat A(na, na);
+    std::size_t nnz = 0;
+    for (int j = 0; j < na; ++j)
+      for (int s = P.ptr[j]; s < P.ptr[j + 1]; ++s)
+        nnz += P.idx[s] == j || (P.idx[s] > j && m.free[j] && m.free[P.idx[s]]);
+    A.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+    int* outer = A.outerIndexPtr();
+    int* inner = A.innerIndexPtr();
+    double* val = A.valuePtr();
+    int t = 0;
+    for (int j = 0; j < na; ++j) {
+      outer[j] = t;
+      for (int s = P.ptr[j]; s < P.ptr[j + 1]; ++s) {
+        const int i = P.idx[s];
+        if (i == j) {
+          inner[t] = i, val[t++] = m.free[j] ? m.op.L_val[s] : 1.0;
+        } else if (i > j && m.free[j] && m.free[i]) {
+          inner[t] = i, val[t++] = m.op.L_val[s];
+        }
+      }
+    }
+    outer[na] = t;
+    m.llt.set_mode(o.cholmod_mode);
+    if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
+      Status fs = m.llt.compute(A);
+      if (!fs.ok()) return Status(fs.code(), "ARAP: " + fs.message());
+    }
+
+    m.n_input = n;
+    m.nv = nv;
+    m.opts = o;
+    m.handles = handles;
+    m.threads = detail::arap_thread_count(o);
+    m.degenerate = degenerate;
+    const std::size_t nd = static_cast<std::size_t>(na) * Dim;
+    m.x.assign(nd, Scalar(0));
+    m.g.assign(nd, Scalar(0));
+    m.B.assign(nd, 0.0);
+    m.X.assign(nd, 0.0);
+    m.bfix.assign(nd, 0.0);
+    m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
+    m.R.assign(m.M.size(), Mat::Identity());
+    if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
+
+    std::string note;
+    if (degenerate)
+      note += "skipped " + to_string(degenerate) + " degenerate simplices (first: F row " + to_string(first_degenerate) + ")";
+    if (n_excluded) {
+      if (!note.empty()) note += "; ";
+      note += "kept " + to_string(n_excluded) + " components without handles in place";
+    }
+    return Status(StatusCode::Ok, note);
+  }
+
+  /// Local step at x, then b(R) into B's free rows and the energy.
+  double evaluate(const Scalar* x, Mat* M, Mat* R, const unsigned char* free, const double* bfix, double* B) const {
+    const auto& op = model_.op;
+    const int nt = model_.threads;
+    const RotationMethod method = model_.opts.rotation_method;
+    detail::parallel_sum(op.n_cells, nt, [&](int k0, int k1) {
+      detail::arap_covariances<Scalar, Dim>(op, x, k0, k1, M);
+      closest_rotations<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0), method);
+      return 0.0;
+    });
+    const double e = detail::parallel_sum(op.n, nt, [&](int i0, int i1) {
+      return detail::arap_rhs_energy<Scalar, Dim>(op, x, R, free, bfix, i0, i1, B);
+    });
+    return e + op.rest_energy;
+  }
+
+  /// Global step: solves for g from B.
+  Status global_step() {
+    Model& m = model_;
+    Status s = m.llt.solve(m.B.data(), m.X.data(), Dim);
+    if (!s.ok()) return s;
+    const std::size_t n = static_cast<std::size_t>(m.op.n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int d = 0; d < Dim; ++d) m.g[i * Dim + d] = static_cast<Scalar>(m.X[i + d * n]);
+    return Status::Ok();
+  }
+
+  template <class DerivedP, class DerivedU>
+  Status run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res) {
+    using std::to_string;
+    if (!ready_) return Status::not_initialized("ARAP: solve() before a successful compute()");
+    Model& m = model_;
+    const Eigen::Index nh = static_cast<Eigen::Index>(m.handles.size());
+    if (P.rows() != nh || P.cols() != Dim)
+      return Status::invalid_input("ARAP: handle_positions must be " + to_string(nh) + " by " + to_string(Dim) + ", got " +
+                                   to_string(P.rows()) + " by " + to_string(P.cols()));
+    if (U.rows() != m.n_input || U.cols() != Dim)
+      return Status::invalid_input("ARAP: U must be " + to_string(m.n_input) + " by " + to_string(Dim) + ", got " +
+                                   to_string(U.rows()) + " by " + to_string(U.cols()));
+    for (Eigen::Index h = 0; h < nh; ++h)
+      for (int d = 0; d < Dim; ++d)
+        if (!std::isfinite(static_cast<double>(P(h, d))))
+          return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
+    const auto& op = m.op;
+    const int n = op.n;
+    const std::size_t nz = static_cast<std::size_t>(n);
+    // Initial guess: free rows from U, fixed rows at targets (handles) or rest.
+    for (int i = 0; i < n; ++i) {
+      const int v = m.act2glob[i];
+      for (int d = 0; d < Dim; ++d) {
+        const Scalar u = static_cast<Scalar>(m.free[i] ? static_cast<double>(U(v, d)) : m.rest[i * Dim + d]);
+        if (!std::isfinite(static_cast<double>(u)))
+          return Status::invalid_input("ARAP: initial guess U(" + to_string(v) + ", " + to_string(d) + ") is not finite");
+        m.x[i * Dim + d] = u;
+      }
+    }
+    for (Eigen::Index h = 0; h < nh; ++h)
+      if (m.handle_act[h] >= 0)
+        for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = static_cast<Scalar>(P(h, d));
+    // Fixed rows of B are the fixed positions; free rows get -L_fixed x_fixed.
+    std::fill(m.bfix.begin(), m.bfix.end(), 0.0);
+    for (int i = 0; i < n; ++i) {
+      if (!m.free[i]) {
+        for (int d = 0; d < Dim; ++d) m.B[i + d * nz] = static_cast<double>(m.x[i * Dim + d]);
+        continue;
+      }
+      for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s) {
+        const int j = op.L.idx[s];
+        if (!m.free[j])
+          for (int d = 0; d < Dim; ++d) m.bfix[i + d * nz] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
+      }
+    }
+
+    const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
+    if (aa) m.aa.reset();
+    res.energy_history.clear();
+    res.energy_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
+    double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+    res.initial_energy = E;
+    const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
+    for (int it = 0; it < m.opts.max_iterations && n > 0; ++it) {
+      Status s = global_step();
+      if (!s.ok()) return s;
+      if (aa) {
+        m.aa.step(m.g.data(), m.x.data());
+      } else {
+        std::copy(m.g.begin(), m.g.end(), m.x.begin());
+      }
+      double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      if (aa && !(En <= E)) {  // safeguard: plain step G(x) never raises E
+        ++res.rejected_accelerations;
+        std::copy(m.g.begin(), m.g.end(), m.x.begin());
+        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      }
+      res.iterations = it + 1;
+      res.energy_history.push_back(En);
+      const double drop = E - En;
+      E = En;
+      if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
+        res.converged = true;
+        break;
+      }
+    }
+    if (!std::isfinite(E)) return Status::numerical_issue("ARAP: the energy became non-finite");
+    res.energy = E;
+    if (m.opts.max_iterations == 0) res.converged = m.opts.tolerance == 0;
+    // Commit.
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < Dim; ++d) U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(m.x[i * Dim + d]);
+    for (Eigen::Index h = 0; h < nh; ++h)
+      for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
+    return Status::Ok();
+  }
+
+  Model model_;
+  Status info_ = Status::not_initialized("ARAP: compute() has not been called");
+  bool ready_ = false;
+};
+
+}  // namespace deform
