@@ -1,55 +1,317 @@
 // Procrustes: the closest rotation to a matrix and the weighted rigid fit.
-// (Initial version: the JacobiSvd reference only; faster methods follow.)
+//
+// closest rotation: R = argmax tr(R^T M) over rotations (det R = +1), i.e.
+// argmin |R A - B|_F for M = B A^T; R = U diag(1, .., 1, sign det(U V^T)) V^T
+// for M = U S V^T.
+//
+// Methods (accuracy: |R^T R - I|_F, |det R - 1| and the suboptimality
+// (tr_opt - tr(R^T M)) / |M|_F are <= 1e-13 in double, 1e-5 in float, on every
+// input class of tests/procrustes_test.cpp, unless marked approximate):
+//  - JacobiSvd: Eigen::JacobiSVD + sign fix. The reference.
+//  - Fast: 3D: QCP (Theobald 2005) on Horn's quaternion matrix with a
+//    certificate |lambda_newton - tr(R^T M)| <= 2e-14 |M|_F, else JacobiSvd;
+//    2D: closed form. Float input is computed in double.
+//  - HornJacobi: Horn's quaternion by cyclic Jacobi on the 4x4 (robust, slower).
+//  - QcpUnchecked: QCP without the certificate. APPROXIMATE (wrong on -I,
+//    rank 1, det < 0 with s2 = s3, ...). For comparison.
+//  - Mueller: Mueller et al. 2016 from identity, 20 iterations. APPROXIMATE
+//    (stalls at saddles such as pi rotations); always a proper rotation.
+// 2D: every method except JacobiSvd uses the closed form.
+//
+// Non-finite input (NaN/Inf anywhere in M): every method returns the identity
+// in finite time; the Status form reports InvalidInput. M = 0: identity (every
+// rotation is optimal).
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
+#include <cmath>
 #include <cstddef>
+#include <string>
+#include <type_traits>
 
+#include "deform/detail/guard.hpp"
+#include "deform/detail/rotation_kernels.hpp"
+#include "deform/detail/rotation_simd.hpp"
 #include "deform/status.hpp"
 
 namespace deform {
 
-/// How the closest rotation is computed.
+/// How the closest rotation is computed (see the file comment for accuracy).
 enum class RotationMethod {
-  JacobiSvd,  ///< Eigen::JacobiSVD with the sign fix: the reference
-  Fast        ///< the library's fastest method that meets the accuracy bar
+  JacobiSvd,     ///< Eigen::JacobiSVD with the sign fix: the reference
+  Fast,          ///< the library's fastest method that meets the accuracy bar
+  HornJacobi,    ///< Horn's quaternion via cyclic Jacobi on the 4x4
+  QcpUnchecked,  ///< QCP without certificate/fallback: approximate
+  Mueller        ///< Mueller et al. 2016, 20 iterations from identity: approximate
 };
 
-/// R = argmax tr(R^T M) over rotations (det R = +1), i.e. argmin |R A - B|_F
-/// for M = B A^T. R = U diag(1, .., 1, sign det(U V^T)) V^T with M = U S V^T.
+/// Short name, e.g. "Fast" (bench output).
+inline const char* to_string(RotationMethod m) {
+  switch (m) {
+    case RotationMethod::JacobiSvd: return "JacobiSvd";
+    case RotationMethod::Fast: return "Fast";
+    case RotationMethod::HornJacobi: return "HornJacobi";
+    case RotationMethod::QcpUnchecked: return "QcpUnchecked";
+    case RotationMethod::Mueller: return "Mueller";
+  }
+  return "Unknown";
+}
+
+namespace detail {
+
+template <int Dim>
+inline Eigen::Matrix<double, Dim, Dim> closest_rotation_double(const Eigen::Matrix<double, Dim, Dim>& M,
+                                                               RotationMethod method) {
+  static_assert(Dim == 2 || Dim == 3, "closest_rotation: Dim must be 2 or 3");
+  using Mat = Eigen::Matrix<double, Dim, Dim>;
+  if (!all_finite(M)) return Mat::Identity();
+  if constexpr (Dim == 2) {
+    if (method == RotationMethod::JacobiSvd) return rotation_jacobi_svd<double, 2>(M);
+    return rotation_closed2(M);
+  } else {
+    RotationPath path;
+    switch (method) {
+      case RotationMethod::JacobiSvd: return rotation_jacobi_svd<double, 3>(M);
+      case RotationMethod::HornJacobi: return rotation_horn_jacobi(M);
+      case RotationMethod::QcpUnchecked: return rotation_qcp_unchecked(M);
+      case RotationMethod::Mueller: return rotation_mueller(M, Eigen::Vector4d(1, 0, 0, 0), 20);
+      case RotationMethod::Fast: break;
+    }
+    return rotation_fast3(M, path);
+  }
+}
+
+}  // namespace detail
+
+/// R = argmax tr(R^T M) over rotations. M, R: Dim by Dim, Dim in {2, 3},
+/// Scalar in {float, double}. Never throws; NaN/Inf input gives the identity.
 template <class Scalar, int Dim>
 Eigen::Matrix<Scalar, Dim, Dim> closest_rotation(const Eigen::Matrix<Scalar, Dim, Dim>& M,
                                                  RotationMethod method = RotationMethod::Fast) {
-  (void)method;
-  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
-  Eigen::JacobiSVD<Mat> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat U = svd.matrixU();
-  const Mat V = svd.matrixV();
-  if ((U * V.transpose()).determinant() < Scalar(0)) U.col(Dim - 1) *= Scalar(-1);
-  return U * V.transpose();
+  static_assert(std::is_floating_point<Scalar>::value, "closest_rotation: Scalar must be float or double");
+  if constexpr (std::is_same<Scalar, double>::value) {
+    return detail::closest_rotation_double<Dim>(M, method);
+  } else {
+    return detail::closest_rotation_double<Dim>(M.template cast<double>(), method).template cast<Scalar>();
+  }
 }
 
-/// Batch form: R[i] = closest_rotation(M[i]) for i < n.
+/// Status form: R_out = closest_rotation(M, method). Returns InvalidInput
+/// (naming the first non-finite entry) and leaves R_out unchanged for NaN/Inf.
+template <class Scalar, int Dim>
+Status closest_rotation(const Eigen::Matrix<Scalar, Dim, Dim>& M, Eigen::Matrix<Scalar, Dim, Dim>& R_out,
+                        RotationMethod method = RotationMethod::Fast) {
+  return detail::guarded([&]() -> Status {
+    for (int j = 0; j < Dim; ++j)
+      for (int i = 0; i < Dim; ++i)
+        if (!std::isfinite(M(i, j)))
+          return Status::invalid_input("closest_rotation: M(" + std::to_string(i) + ", " + std::to_string(j) +
+                                       ") is not finite");
+    R_out = closest_rotation<Scalar, Dim>(M, method);
+    return Status::Ok();
+  });
+}
+
+/// Batch form: R[i] = closest_rotation(M[i], method) for i < n (M and R are
+/// arrays of n matrices; they may alias). With method Fast, 3D, and AVX2 or
+/// AVX-512 enabled at compile time, 4 or 8 matrices are processed per SIMD
+/// group (QCP in double lanes, the certificate per lane, failing lanes redone
+/// by the scalar path), so every element meets the same bar as the scalar
+/// call. `threads` > 1 splits the range with OpenMP when compiled with it.
 template <class Scalar, int Dim>
 void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R,
-                       std::size_t n, RotationMethod method = RotationMethod::Fast) {
-  for (std::size_t i = 0; i < n; ++i) R[i] = closest_rotation<Scalar, Dim>(M[i], method);
+                       std::size_t n, RotationMethod method = RotationMethod::Fast, int threads = 1) {
+  auto range = [&](std::size_t b, std::size_t e) {
+    if constexpr (Dim == 3) {
+      if (method == RotationMethod::Fast) {
+        detail::closest_rotations_fast3<Scalar>(M + b, R + b, e - b);
+        return;
+      }
+    }
+    for (std::size_t i = b; i < e; ++i) R[i] = closest_rotation<Scalar, Dim>(M[i], method);
+  };
+#ifdef _OPENMP
+  if (threads > 1 && n >= 256) {
+    const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>(threads) * 4;
+    const std::size_t chunk = (n + static_cast<std::size_t>(chunks) - 1) / static_cast<std::size_t>(chunks);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+      const std::size_t b = static_cast<std::size_t>(c) * chunk;
+      const std::size_t e = b + chunk < n ? b + chunk : n;
+      if (b < e) range(b, e);
+    }
+    return;
+  }
+#else
+  (void)threads;
+#endif
+  range(0, n);
 }
 
-/// Warm-started form (stub: cold for now).
+/// Warm-started form for callers holding last step's rotation R_prev (ARAP
+/// local steps, shape matching): Newton on SO(3) from R_prev (3D; 2D is the
+/// closed form anyway). Safeguard: each step needs a safely positive definite
+/// Hessian and convergence within 4 steps, else the cold Fast method runs,
+/// so the result is never worse than cold. Same bar as Fast.
 template <class Scalar, int Dim>
 Eigen::Matrix<Scalar, Dim, Dim> closest_rotation_warm(const Eigen::Matrix<Scalar, Dim, Dim>& M,
                                                       const Eigen::Matrix<Scalar, Dim, Dim>& R_prev) {
-  (void)R_prev;
-  return closest_rotation<Scalar, Dim>(M);
+  if constexpr (Dim == 3) {
+    detail::Mat3d R;
+    if (detail::all_finite(M) &&
+        detail::rotation_warm3(M.template cast<double>(), R_prev.template cast<double>(), R))
+      return R.template cast<Scalar>();
+  } else {
+    (void)R_prev;
+  }
+  return closest_rotation<Scalar, Dim>(M, RotationMethod::Fast);
 }
 
-/// Batch warm start: R_inout holds last step's rotations on entry.
+/// Batch warm start: R_inout holds last step's rotations on entry (n of them).
 template <class Scalar, int Dim>
-void closest_rotations_warm(const Eigen::Matrix<Scalar, Dim, Dim>* M,
-                            Eigen::Matrix<Scalar, Dim, Dim>* R_inout, std::size_t n) {
+void closest_rotations_warm(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R_inout,
+                            std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) R_inout[i] = closest_rotation_warm<Scalar, Dim>(M[i], R_inout[i]);
+}
+
+/// Mueller et al. 2016's iteration warm-started from R_prev, `max_iter` steps
+/// (APPROXIMATE; a proper rotation always, finite time always). 3D only.
+template <class Scalar>
+Eigen::Matrix<Scalar, 3, 3> closest_rotation_mueller(const Eigen::Matrix<Scalar, 3, 3>& M,
+                                                     const Eigen::Matrix<Scalar, 3, 3>& R_prev, int max_iter = 20) {
+  const detail::Mat3d Rp = R_prev.template cast<double>();
+  if (!detail::all_finite(Rp)) return Eigen::Matrix<Scalar, 3, 3>::Identity();
+  return detail::rotation_mueller(M.template cast<double>(), detail::matrix_to_quaternion(Rp), max_iter)
+      .template cast<Scalar>();
+}
+
+/// Options of fit_rigid.
+struct RigidFitOptions {
+  RotationMethod method = RotationMethod::Fast;  ///< closest-rotation method; default Fast
+  bool with_scale = false;                       ///< also fit a uniform scale s > 0; default false (s = 1)
+};
+
+/// Result of fit_rigid: b_i ~ scale * R a_i + t.
+template <class Scalar, int Dim>
+struct RigidFit {
+  Eigen::Matrix<Scalar, Dim, Dim> R = Eigen::Matrix<Scalar, Dim, Dim>::Identity();  ///< rotation, det +1
+  Eigen::Matrix<Scalar, Dim, 1> t = Eigen::Matrix<Scalar, Dim, 1>::Zero();         ///< translation
+  Scalar scale = Scalar(1);   ///< uniform scale (1 unless with_scale)
+  Scalar residual = Scalar(0);  ///< sum_i w_i |scale R a_i + t - b_i|^2
+  bool degenerate = false;    ///< rotation not unique: fewer than Dim non-collinear points
+                              ///< (3D: all collinear; 2D: all coincident) in A or B, or
+                              ///< M = 0; R is still a valid rotation (a minimizer)
+  int iterations = 1;         ///< closed-form solve: always 1
+  Status status;              ///< InvalidInput for bad shapes/weights/non-finite data
+};
+
+namespace detail {
+
+/// Rank-deficiency test of a weighted centered point set: the point set spans
+/// fewer than Dim - 1 dimensions (3D: collinear, 2D: coincident).
+template <int Dim>
+inline bool spans_too_little(const Eigen::Matrix<double, Dim, Dim>& C) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Dim, Dim>> es(C, Eigen::EigenvaluesOnly);
+  const auto& ev = es.eigenvalues();  // ascending
+  const double top = ev(Dim - 1);
+  return !(top > 0) || ev(Dim - 2) <= 1e-20 * top * Dim;
+}
+
+}  // namespace detail
+
+/// Weighted rigid (optionally similarity) fit: R, t (, s) = argmin
+/// sum_i w_i |s R a_i + t - b_i|^2 (Umeyama 1991, eqs. 34-42: t = b_cg - s R a_cg,
+/// M = sum_i w_i (b_i - b_cg)(a_i - a_cg)^T, s = tr(R^T M) / sum_i w_i |a_i - a_cg|^2).
+/// A, B: #points by Dim (rows are points); w: #points, nonnegative, not all
+/// zero (empty: all ones). On InvalidInput the result holds identity/zero.
+template <class DerivedA, class DerivedB, class DerivedW>
+RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
+    const Eigen::MatrixBase<DerivedA>& A, const Eigen::MatrixBase<DerivedB>& B, const Eigen::MatrixBase<DerivedW>& w,
+    const RigidFitOptions& options = {}) {
+  using Scalar = typename DerivedA::Scalar;
+  constexpr int Dim = DerivedA::ColsAtCompileTime;
+  static_assert(Dim == 2 || Dim == 3, "fit_rigid: A must have 2 or 3 columns at compile time");
+  static_assert(int(DerivedB::ColsAtCompileTime) == Dim, "fit_rigid: A and B must have the same columns");
+  using MatD = Eigen::Matrix<double, Dim, Dim>;
+  using VecD = Eigen::Matrix<double, Dim, 1>;
+  RigidFit<Scalar, Dim> fit;
+  fit.status = detail::guarded([&]() -> Status {
+    const Eigen::Index n = A.rows();
+    if (B.rows() != n)
+      return Status::invalid_input("fit_rigid: A has " + std::to_string(n) + " rows, B has " +
+                                   std::to_string(B.rows()));
+    if (w.size() != 0 && w.size() != n)
+      return Status::invalid_input("fit_rigid: w has " + std::to_string(w.size()) + " entries, expected " +
+                                   std::to_string(n));
+    if (n == 0) return Status::invalid_input("fit_rigid: no points");
+    auto weight = [&](Eigen::Index i) { return w.size() == 0 ? 1.0 : double(w(i)); };
+    double wsum = 0;
+    VecD ac = VecD::Zero(), bc = VecD::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double wi = weight(i);
+      if (!(wi >= 0) || !std::isfinite(wi))
+        return Status::invalid_input("fit_rigid: weight " + std::to_string(i) + " is negative or not finite");
+      const VecD a = A.row(i).transpose().template cast<double>(), b = B.row(i).transpose().template cast<double>();
+      if (!a.allFinite() || !b.allFinite())
+        return Status::invalid_input("fit_rigid: point " + std::to_string(i) + " is not finite");
+      wsum += wi;
+      ac += wi * a;
+      bc += wi * b;
+    }
+    if (!(wsum > 0)) return Status::invalid_input("fit_rigid: all weights are zero");
+    ac /= wsum;
+    bc /= wsum;
+    MatD M = MatD::Zero(), CA = MatD::Zero(), CB = MatD::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double wi = weight(i);
+      const VecD a = A.row(i).transpose().template cast<double>() - ac;
+      const VecD b = B.row(i).transpose().template cast<double>() - bc;
+      M.noalias() += wi * b * a.transpose();
+      CA.noalias() += wi * a * a.transpose();
+      CB.noalias() += wi * b * b.transpose();
+    }
+    const MatD R = detail::closest_rotation_double<Dim>(M, options.method);
+    double s = 1;
+    if (options.with_scale) {
+      const double ta = CA.trace();
+      s = ta > 0 ? std::fmax((R.transpose() * M).trace() / ta, 0.0) : 1.0;
+    }
+    const VecD t = bc - s * R * ac;
+    // residual = sum w |s R a + t - b|^2 = s^2 tr CA - 2 s tr(R^T M) + tr CB (centered)
+    double res = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const VecD a = A.row(i).transpose().template cast<double>(), b = B.row(i).transpose().template cast<double>();
+      res += weight(i) * (s * R * a + t - b).squaredNorm();
+    }
+    fit.R = R.template cast<Scalar>();
+    fit.t = t.template cast<Scalar>();
+    fit.scale = Scalar(s);
+    fit.residual = Scalar(res);
+    fit.degenerate = detail::spans_too_little<Dim>(CA) || detail::spans_too_little<Dim>(CB);
+    return Status::Ok();
+  });
+  return fit;
+}
+
+/// Unweighted / method-only overloads.
+template <class DerivedA, class DerivedB>
+RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(const Eigen::MatrixBase<DerivedA>& A,
+                                                                          const Eigen::MatrixBase<DerivedB>& B,
+                                                                          RotationMethod method = RotationMethod::Fast) {
+  RigidFitOptions opt;
+  opt.method = method;
+  return fit_rigid(A, B, Eigen::Matrix<typename DerivedA::Scalar, Eigen::Dynamic, 1>(), opt);
+}
+
+template <class DerivedA, class DerivedB, class DerivedW>
+RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(const Eigen::MatrixBase<DerivedA>& A,
+                                                                          const Eigen::MatrixBase<DerivedB>& B,
+                                                                          const Eigen::MatrixBase<DerivedW>& w,
+                                                                          RotationMethod method) {
+  RigidFitOptions opt;
+  opt.method = method;
+  return fit_rigid(A, B, w, opt);
 }
 
 }  // namespace deform

@@ -1,0 +1,323 @@
+// Scalar closest-rotation kernels behind deform/procrustes.hpp: the SVD
+// reference, the certified QCP fast path (3D), the 2D closed form, Horn's
+// eigen-solver variant, Mueller et al. 2016's iteration and the warm-started
+// Newton step on SO(3). All kernels work in double (float callers convert):
+// the quaternion formulas then have ample headroom for the float bar.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SVD>
+#include <cmath>
+#include <cstdint>
+
+#include "deform/detail/rotation_quat.hpp"
+
+namespace deform::detail {
+
+using Mat3d = Eigen::Matrix3d;
+using Mat2d = Eigen::Matrix2d;
+
+/// What happened on one closest-rotation call (for tests and the bench).
+enum class RotationPath : std::uint8_t {
+  Fast,      ///< the fast path was accepted
+  Fallback,  ///< the certificate failed; the SVD reference was used
+  Zero,      ///< M = 0: identity returned (every rotation is optimal)
+  NonFinite  ///< M has NaN/Inf: identity returned
+};
+
+/// True when every entry is finite (0 * x is 0 for finite x, NaN otherwise).
+template <class Derived>
+inline bool all_finite(const Eigen::MatrixBase<Derived>& M) {
+  return (M.array() * typename Derived::Scalar(0)).sum() == typename Derived::Scalar(0);
+}
+
+/// Scales M by the power of two 2^-e with max |M_ij| in [0.5, 1): exact, and it
+/// removes overflow/underflow of |M|^2 and det M for 1e-300 .. 1e300 inputs.
+/// Returns false for the zero matrix.
+template <int Dim>
+inline bool scale_pow2(Eigen::Matrix<double, Dim, Dim>& M) {
+  const double mx = M.cwiseAbs().maxCoeff();
+  if (!(mx > 0)) return false;
+  int e = 0;
+  std::frexp(mx, &e);
+  M *= std::ldexp(1.0, -e);
+  return true;
+}
+
+/// Reference: Eigen::JacobiSVD with the sign fix R = U diag(1, .., sign det(U V^T)) V^T.
+template <class Scalar, int Dim>
+inline Eigen::Matrix<Scalar, Dim, Dim> rotation_jacobi_svd(const Eigen::Matrix<Scalar, Dim, Dim>& M) {
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
+  Eigen::JacobiSVD<Mat> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat U = svd.matrixU();
+  const Mat V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < Scalar(0)) U.col(Dim - 1) *= Scalar(-1);
+  return U * V.transpose();
+}
+
+/// Row-major copy into the lane array used by the quaternion kernels.
+inline void to_row_major(const Mat3d& M, double (&m)[9]) {
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m[3 * i + j] = M(i, j);
+}
+inline Mat3d from_row_major(const double (&r)[9]) {
+  Mat3d R;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R(i, j) = r[3 * i + j];
+  return R;
+}
+
+/// Certificate tolerance of the QCP fast path, relative to |M|_F: accept when
+/// |lambda_newton - tr(R^T M)| <= tol |M|_F. lambda_newton >= lambda_max up to
+/// rounding (Newton from above), so this bounds the suboptimality.
+constexpr double kQcpCertTol = 2e-14;
+constexpr double kQcpStepTol = 1e-11;  ///< Newton stops when the step is below this (relative)
+constexpr int kQcpMaxIter = 24;        ///< cap: clustered roots converge linearly
+
+/// Unchecked QCP on a scaled M (max |M_ij| ~ 1). Returns true when certified.
+inline bool rotation_qcp_scaled(const Mat3d& Ms, Mat3d& R, int* iterations = nullptr) {
+  double m[9];
+  to_row_major(Ms, m);
+  QcpLanes<double> out;
+  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol, out);
+  R = from_row_major(out.r);
+  if (iterations) *iterations = out.iterations;
+  return vabs(out.subopt) <= kQcpCertTol * out.fro;
+}
+
+/// Special inputs shared by every 3D/2D method: NaN/Inf and zero give identity.
+template <int Dim>
+inline bool special_input(const Eigen::Matrix<double, Dim, Dim>& M, Eigen::Matrix<double, Dim, Dim>& R,
+                          RotationPath& path) {
+  if (!all_finite(M)) {
+    R.setIdentity();
+    path = RotationPath::NonFinite;
+    return true;
+  }
+  if (!(M.cwiseAbs().maxCoeff() > 0)) {
+    R.setIdentity();
+    path = RotationPath::Zero;
+    return true;
+  }
+  return false;
+}
+
+/// Fast 3D method: QCP (Theobald 2005) on the power-of-two scaled M, accepted
+/// when its certificate holds, else the JacobiSVD reference.
+inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
+  Mat3d R;
+  if (special_input<3>(M, R, path)) return R;
+  Mat3d Ms = M;
+  scale_pow2<3>(Ms);
+  if (rotation_qcp_scaled(Ms, R)) {
+    path = RotationPath::Fast;
+    return R;
+  }
+  path = RotationPath::Fallback;
+  return rotation_jacobi_svd<double, 3>(Ms);
+}
+
+/// QCP without the certificate/fallback (documented approximate: fails on
+/// clustered top eigenvalues of K). For the bench's comparison only.
+inline Mat3d rotation_qcp_unchecked(const Mat3d& M) {
+  Mat3d R;
+  RotationPath path;
+  if (special_input<3>(M, R, path)) return R;
+  Mat3d Ms = M;
+  scale_pow2<3>(Ms);
+  rotation_qcp_scaled(Ms, R);
+  return R;
+}
+
+/// Horn 1987: dominant eigenvector of K by cyclic Jacobi (Golub & Van Loan
+/// 2013, Alg. 8.5.3) on the 4x4: robust for repeated eigenvalues, slower than
+/// QCP. Sweeps until the off-diagonal part is below 1e-18 |K|_F^2 (max 12).
+inline Mat3d rotation_horn_jacobi(const Mat3d& M) {
+  Mat3d R;
+  RotationPath path;
+  if (special_input<3>(M, R, path)) return R;
+  Mat3d Ms = M;
+  scale_pow2<3>(Ms);
+  double m[9], k[10];
+  to_row_major(Ms, m);
+  horn_matrix<double>(m, k);
+  double a[4][4] = {{k[0], k[1], k[2], k[3]}, {k[1], k[4], k[5], k[6]}, {k[2], k[5], k[7], k[8]},
+                    {k[3], k[6], k[8], k[9]}};
+  double v[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+  double total = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) total += a[i][j] * a[i][j];
+  for (int sweep = 0; sweep < 12; ++sweep) {
+    double off = 0;
+    for (int i = 0; i < 4; ++i)
+      for (int j = i + 1; j < 4; ++j) off += a[i][j] * a[i][j];
+    if (off <= 1e-36 * total) break;
+    for (int p = 0; p < 3; ++p)
+      for (int q = p + 1; q < 4; ++q) {
+        if (a[p][q] == 0) continue;
+        const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+        const double t = (theta >= 0 ? 1 : -1) / (std::fabs(theta) + std::sqrt(theta * theta + 1));
+        const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+        for (int r = 0; r < 4; ++r) {  // A <- A J
+          const double arp = a[r][p], arq = a[r][q];
+          a[r][p] = c * arp - s * arq;
+          a[r][q] = s * arp + c * arq;
+        }
+        for (int r = 0; r < 4; ++r) {  // A <- J^T A
+          const double apr = a[p][r], aqr = a[q][r];
+          a[p][r] = c * apr - s * aqr;
+          a[q][r] = s * apr + c * aqr;
+        }
+        for (int r = 0; r < 4; ++r) {  // V <- V J
+          const double vrp = v[r][p], vrq = v[r][q];
+          v[r][p] = c * vrp - s * vrq;
+          v[r][q] = s * vrp + c * vrq;
+        }
+      }
+  }
+  int best = 0;
+  for (int i = 1; i < 4; ++i)
+    if (a[i][i] > a[best][best]) best = i;
+  const double q[4] = {v[0][best], v[1][best], v[2][best], v[3][best]};
+  double r[9];
+  quaternion_to_matrix<double>(q, r);
+  return from_row_major(r);
+}
+
+/// Quaternion (w, x, y, z) of a rotation matrix (Shepperd 1978: the largest of
+/// the four squared components first, which keeps it accurate near pi).
+inline Eigen::Vector4d matrix_to_quaternion(const Mat3d& R) {
+  const double t = R.trace();
+  Eigen::Vector4d q;
+  if (t >= R(0, 0) && t >= R(1, 1) && t >= R(2, 2)) {
+    q << 1 + t, R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1);
+  } else if (R(0, 0) >= R(1, 1) && R(0, 0) >= R(2, 2)) {
+    q << R(2, 1) - R(1, 2), 1 + 2 * R(0, 0) - t, R(0, 1) + R(1, 0), R(0, 2) + R(2, 0);
+  } else if (R(1, 1) >= R(2, 2)) {
+    q << R(0, 2) - R(2, 0), R(0, 1) + R(1, 0), 1 + 2 * R(1, 1) - t, R(1, 2) + R(2, 1);
+  } else {
+    q << R(1, 0) - R(0, 1), R(0, 2) + R(2, 0), R(1, 2) + R(2, 1), 1 + 2 * R(2, 2) - t;
+  }
+  return q.normalized();
+}
+
+inline Mat3d quaternion_matrix(const Eigen::Vector4d& q) {
+  const double qa[4] = {q(0), q(1), q(2), q(3)};
+  double r[9];
+  quaternion_to_matrix<double>(qa, r);
+  return from_row_major(r);
+}
+
+/// q <- q * (1, w/2) normalized: right-multiplies R(q) by the rotation of
+/// angle 2 atan(|w|/2) ~ |w| about w (a second-order retraction of exp).
+inline void quaternion_step(Eigen::Vector4d& q, const Eigen::Vector3d& w) {
+  const double a = 0.5 * w(0), b = 0.5 * w(1), c = 0.5 * w(2);
+  const Eigen::Vector4d p(q(0) - q(1) * a - q(2) * b - q(3) * c, q(1) + q(0) * a + q(2) * c - q(3) * b,
+                          q(2) + q(0) * b + q(3) * a - q(1) * c, q(3) + q(0) * c + q(1) * b - q(2) * a);
+  q = p.normalized();
+}
+
+/// Axial vector of S - S^T: the gradient of tr((R exp[w])^T M) at w = 0 for S = R^T M.
+inline Eigen::Vector3d skew_axial(const Mat3d& S) {
+  return Eigen::Vector3d(S(2, 1) - S(1, 2), S(0, 2) - S(2, 0), S(1, 0) - S(0, 1));
+}
+
+/// Mueller, Chentanez, Kim, Macklin 2016, "A Robust Method to Extract the
+/// Rotational Part of Deformations", eq. 7: w = sum_i r_i x m_i / (|sum_i r_i . m_i| + eps),
+/// q <- exp(w) q. Approximate by design: `max_iter` steps or |w| < 1e-12.
+/// Starts from q (identity for the cold use). Always a proper rotation.
+inline Mat3d rotation_mueller(const Mat3d& M, Eigen::Vector4d q, int max_iter, int* iterations = nullptr) {
+  Mat3d R;
+  RotationPath path;
+  if (special_input<3>(M, R, path)) return R;
+  Mat3d Ms = M;
+  scale_pow2<3>(Ms);
+  R = quaternion_matrix(q);
+  int it = 0;
+  for (; it < max_iter; ++it) {
+    Eigen::Vector3d w = Eigen::Vector3d::Zero();
+    double dot = 0;
+    for (int i = 0; i < 3; ++i) {
+      w += R.col(i).cross(Ms.col(i));
+      dot += R.col(i).dot(Ms.col(i));
+    }
+    w /= std::fabs(dot) + 1e-9;
+    const double angle = w.norm();
+    if (!(angle >= 1e-12)) break;  // also stops on NaN
+    // exact exp(w) as a left-multiplied quaternion
+    const double h = 0.5 * angle, s = std::sin(h) / angle;
+    const Eigen::Vector4d e(std::cos(h), s * w(0), s * w(1), s * w(2));
+    q = Eigen::Vector4d(e(0) * q(0) - e(1) * q(1) - e(2) * q(2) - e(3) * q(3),
+                        e(0) * q(1) + e(1) * q(0) + e(2) * q(3) - e(3) * q(2),
+                        e(0) * q(2) - e(1) * q(3) + e(2) * q(0) + e(3) * q(1),
+                        e(0) * q(3) + e(1) * q(2) - e(2) * q(1) + e(3) * q(0))
+            .normalized();
+    R = quaternion_matrix(q);
+  }
+  if (iterations) *iterations = it;
+  return R;
+}
+
+/// Warm start: Newton on SO(3) from R_prev. With S = R^T M,
+/// tr((R exp[w])^T M) = tr S + g.w - w^T H w / 2 + O(|w|^3), g = axial(S - S^T),
+/// H = tr(S) I - (S + S^T)/2, so w = H^{-1} g. The safeguard: every step needs
+/// H safely positive definite (a local maximum is near: all local maxima of
+/// tr(R^T M) on SO(3) are global) and the step must reach 1e-5 within 4
+/// iterations (remaining error ~ |w|^2); otherwise returns false and the
+/// caller runs the cold method. M must be finite and nonzero.
+inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, int* iterations = nullptr) {
+  Mat3d Ms = M;
+  if (!scale_pow2<3>(Ms) || !all_finite(R_prev)) return false;
+  Eigen::Vector4d q = matrix_to_quaternion(R_prev);
+  if (!all_finite(q)) return false;
+  for (int it = 0; it < 4; ++it) {
+    const Mat3d Rq = quaternion_matrix(q);
+    const Mat3d S = Rq.transpose() * Ms;
+    const Eigen::Vector3d g = skew_axial(S);
+    const double tr = S.trace();
+    // H = tr I - sym(S), LDL^T by hand; pivots must stay well above rounding.
+    const double h00 = tr - S(0, 0), h11 = tr - S(1, 1), h22 = tr - S(2, 2);
+    const double h01 = -0.5 * (S(0, 1) + S(1, 0)), h02 = -0.5 * (S(0, 2) + S(2, 0));
+    const double h12 = -0.5 * (S(1, 2) + S(2, 1));
+    const double floor = 1e-6 * (h00 + h11 + h22);
+    const double d0 = h00;
+    if (!(d0 > floor)) return false;
+    const double l10 = h01 / d0, l20 = h02 / d0;
+    const double d1 = h11 - l10 * h01;
+    if (!(d1 > floor)) return false;
+    const double l21 = (h12 - l20 * h01) / d1;
+    const double d2 = h22 - l20 * h02 - l21 * l21 * d1;
+    if (!(d2 > floor)) return false;
+    const double y0 = g(0), y1 = g(1) - l10 * y0, y2 = g(2) - l20 * y0 - l21 * y1;
+    const double w2 = y2 / d2, w1 = y1 / d1 - l21 * w2, w0 = y0 / d0 - l10 * w1 - l20 * w2;
+    const Eigen::Vector3d w(w0, w1, w2);
+    quaternion_step(q, w);
+    if (w.squaredNorm() <= 1e-10) {
+      R = quaternion_matrix(q);
+      if (iterations) *iterations = it + 1;
+      return true;
+    }
+  }
+  return false;
+}
+
+/// 2D closed form: tr(R^T M) = c (m00 + m11) + s (m10 - m01) for R = [c -s; s c],
+/// so (c, s) is the unit vector along (m00 + m11, m10 - m01); identity when that is 0.
+inline Mat2d rotation_closed2(const Mat2d& M) {
+  Mat2d R;
+  RotationPath path;
+  if (special_input<2>(M, R, path)) return R;
+  double x = M(0, 0) + M(1, 1), y = M(1, 0) - M(0, 1);
+  const double mx = std::fmax(std::fabs(x), std::fabs(y));
+  if (!(mx > 0)) return Mat2d::Identity();
+  int e = 0;
+  std::frexp(mx, &e);
+  x = std::ldexp(x, -e);
+  y = std::ldexp(y, -e);
+  const double r = std::sqrt(x * x + y * y);
+  const double c = x / r, s = y / r;
+  R << c, -s, s, c;
+  return R;
+}
+
+}  // namespace deform::detail

@@ -1,0 +1,160 @@
+// Closest rotation, 3D: every input class of the accuracy bar is its own
+// TEST_CASE, over float and double, for every exact method, the batch form
+// and the warm start; approximate methods get their own (weaker) checks.
+#include "procrustes/check.hpp"
+
+#include <limits>
+
+using namespace procrustes_test;
+
+namespace {
+
+constexpr RotationMethod kExact[] = {RotationMethod::JacobiSvd, RotationMethod::Fast, RotationMethod::HornJacobi};
+constexpr RotationMethod kApprox[] = {RotationMethod::QcpUnchecked, RotationMethod::Mueller};
+
+template <class Scalar>
+void check_class(RotationInput c) {
+  using Mat = Eigen::Matrix<Scalar, 3, 3>;
+  const auto M = inputs<Scalar, 3>(c);
+  for (RotationMethod method : kExact) {
+    Mats<Scalar, 3> R(M.size());
+    for (std::size_t i = 0; i < M.size(); ++i) R[i] = deform::closest_rotation<Scalar, 3>(M[i], method);
+    check_bar<Scalar, 3>(M, R, deform::to_string(method));
+  }
+  // batch (SIMD where compiled for it), single and several threads
+  for (int threads : {1, 2}) {
+    Mats<Scalar, 3> R(M.size());
+    deform::closest_rotations<Scalar, 3>(M.data(), R.data(), M.size(), RotationMethod::Fast, threads);
+    check_bar<Scalar, 3>(M, R, threads == 1 ? "batch" : "batch, 2 threads");
+    for (std::size_t i = 0; i < M.size(); ++i) CHECK(R[i].allFinite());
+  }
+  // warm start from the optimum turned by ~0.05 rad, and from a random rotation
+  deform::detail::RotationInputGenerator<Scalar, 3> gen(7);
+  Mats<Scalar, 3> Rw(M.size()), Rr(M.size()), Rb(M.size());
+  for (std::size_t i = 0; i < M.size(); ++i) {
+    const Mat R0 = deform::closest_rotation<Scalar, 3>(M[i], RotationMethod::JacobiSvd);
+    Eigen::Matrix<long double, 3, 1> axis(gen.normal(), gen.normal(), gen.normal());
+    const Mat turn = Eigen::AngleAxis<long double>(0.05L, axis.normalized()).toRotationMatrix().template cast<Scalar>();
+    Rw[i] = deform::closest_rotation_warm<Scalar, 3>(M[i], Mat(R0 * turn));
+    Rr[i] = deform::closest_rotation_warm<Scalar, 3>(M[i], Mat(gen.rot().template cast<Scalar>()));
+    Rb[i] = R0 * turn;
+  }
+  check_bar<Scalar, 3>(M, Rw, "warm from 0.05 rad");
+  check_bar<Scalar, 3>(M, Rr, "warm from a random rotation");
+  deform::closest_rotations_warm<Scalar, 3>(M.data(), Rb.data(), M.size());
+  check_bar<Scalar, 3>(M, Rb, "batch warm");
+  // approximate methods: always a proper rotation, finite time
+  for (RotationMethod method : kApprox) {
+    for (const Mat& m : M) {
+      const Mat R = deform::closest_rotation<Scalar, 3>(m, method);
+      const auto e = deform::detail::rotation_error<Scalar, 3>(m, R);
+      INFO(deform::to_string(method));
+      CHECK(e.orth <= bar<Scalar>());
+      CHECK(e.det <= bar<Scalar>());
+    }
+  }
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("closest rotation: Gaussian matrices", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Gaussian);
+}
+TEMPLATE_TEST_CASE("closest rotation: near-rotations R(I+E), |E| ~ 1e-2", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::NearRotation);
+}
+TEMPLATE_TEST_CASE("closest rotation: stretches up to 1e4:1", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Stretch);
+}
+TEMPLATE_TEST_CASE("closest rotation: det(M) < 0", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::NegDet);
+}
+TEMPLATE_TEST_CASE("closest rotation: det(M) < 0 with s2 = s3 (optimum not unique)", "[procrustes]", float,
+                   double) {
+  check_class<TestType>(RotationInput::NegDetEqual);
+}
+TEMPLATE_TEST_CASE("closest rotation: rank 2 (coplanar points)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Rank2);
+}
+TEMPLATE_TEST_CASE("closest rotation: rank 1 (collinear points)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Rank1);
+}
+TEMPLATE_TEST_CASE("closest rotation: zero matrix gives identity", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Zero);
+  using Mat = Eigen::Matrix<TestType, 3, 3>;
+  for (RotationMethod m : kExact) CHECK(deform::closest_rotation<TestType, 3>(Mat::Zero(), m) == Mat::Identity());
+}
+TEMPLATE_TEST_CASE("closest rotation: near-equal singular values (1 +- 1e-9)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::NearEqual);
+}
+TEMPLATE_TEST_CASE("closest rotation: tiny scale (1e-30; float 1e-18)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Tiny);
+}
+TEMPLATE_TEST_CASE("closest rotation: huge scale (1e+30; float 1e+18)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Huge);
+}
+TEMPLATE_TEST_CASE("closest rotation: exact rotations come back within a few ulp", "[procrustes]", float,
+                   double) {
+  check_class<TestType>(RotationInput::ExactRotation);
+  const auto M = inputs<TestType, 3>(RotationInput::ExactRotation);
+  const TestType ulp = std::numeric_limits<TestType>::epsilon();
+  for (RotationMethod method : {RotationMethod::Fast, RotationMethod::JacobiSvd}) {
+    TestType worst = 0;
+    for (const auto& m : M) worst = std::max(worst, (deform::closest_rotation<TestType, 3>(m, method) - m).cwiseAbs().maxCoeff());
+    INFO(deform::to_string(method) << ": max entry change " << worst / ulp << " ulp");
+    CHECK(worst <= 4 * ulp);
+  }
+}
+TEMPLATE_TEST_CASE("closest rotation: pi rotations diag(1,-1,-1)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::PiRotation);
+}
+TEMPLATE_TEST_CASE("closest rotation: reflections -I, diag(1,1,-1)", "[procrustes]", float, double) {
+  check_class<TestType>(RotationInput::Reflection);
+}
+TEMPLATE_TEST_CASE("closest rotation: NaN/Inf input gives identity and InvalidInput", "[procrustes]", float,
+                   double) {
+  using Mat = Eigen::Matrix<TestType, 3, 3>;
+  const auto M = inputs<TestType, 3>(RotationInput::NonFinite, 40);
+  for (const Mat& m : M) {
+    for (RotationMethod method : {RotationMethod::JacobiSvd, RotationMethod::Fast, RotationMethod::HornJacobi,
+                                  RotationMethod::QcpUnchecked, RotationMethod::Mueller})
+      CHECK(deform::closest_rotation<TestType, 3>(m, method) == Mat::Identity());
+    Mat out = Mat::Constant(TestType(7));
+    const deform::Status st = deform::closest_rotation<TestType, 3>(m, out);
+    CHECK(st.code() == deform::StatusCode::InvalidInput);
+    CHECK(st.message().find("not finite") != std::string::npos);
+    CHECK(out == Mat::Constant(TestType(7)));  // untouched on failure
+    CHECK(deform::closest_rotation_warm<TestType, 3>(m, Mat::Identity()) == Mat::Identity());
+  }
+  Mats<TestType, 3> R(M.size());
+  deform::closest_rotations<TestType, 3>(M.data(), R.data(), M.size());
+  for (const Mat& r : R) CHECK(r == Mat::Identity());
+}
+
+TEST_CASE("closest rotation: Status form succeeds on finite input", "[procrustes]") {
+  const Eigen::Matrix3d M = inputs<double, 3>(RotationInput::Gaussian, 1)[0];
+  Eigen::Matrix3d R;
+  REQUIRE(deform::closest_rotation<double, 3>(M, R).ok());
+  CHECK((R - deform::closest_rotation<double, 3>(M, RotationMethod::JacobiSvd)).norm() < 1e-12);
+}
+
+TEST_CASE("closest rotation: the fast path is taken on Gaussian input", "[procrustes]") {
+  // the certificate must not push common input onto the slow fallback
+  const auto M = inputs<double, 3>(RotationInput::Gaussian, 500);
+  int fallbacks = 0;
+  for (const auto& m : M) {
+    deform::detail::RotationPath path;
+    deform::detail::rotation_fast3(m, path);
+    fallbacks += path != deform::detail::RotationPath::Fast;
+  }
+  CHECK(fallbacks <= 5);
+}
+
+TEST_CASE("closest rotation: Mueller warm start converges near the optimum", "[procrustes]") {
+  const auto M = inputs<double, 3>(RotationInput::NearRotation, 100);
+  Mats<double, 3> R(M.size());
+  for (std::size_t i = 0; i < M.size(); ++i)
+    R[i] = deform::closest_rotation_mueller<double>(
+        M[i], deform::closest_rotation<double, 3>(M[i], RotationMethod::JacobiSvd), 20);
+  check_bar<double, 3>(M, R, "Mueller from the optimum", 1e-12L);
+}
