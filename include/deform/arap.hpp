@@ -30,6 +30,7 @@
 #include "deform/detail/cholmod.hpp"
 #include "deform/detail/cotangent.hpp"
 #include "deform/detail/guard.hpp"
+#include "deform/mesh/checks.hpp"
 #include "deform/procrustes.hpp"
 #include "deform/status.hpp"
 
@@ -98,31 +99,6 @@ struct ArapResult {
 };
 
 namespace detail {
-
-/// Connected components of the vertex graph of simplices S (ns by nv,
-/// flattened) over n vertices; unreferenced vertices are singletons.
-/// Components are numbered by their smallest vertex. Returns the count.
-inline int simplex_components(const int* S, std::size_t ns, int nv, int n, std::vector<int>& comp) {
-  std::vector<int> parent(static_cast<std::size_t>(n));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto root = [&](int v) {
-    while (parent[v] != v) v = parent[v] = parent[parent[v]];
-    return v;
-  };
-  for (std::size_t s = 0; s < ns; ++s)
-    for (int a = 1; a < nv; ++a) {
-      const int r0 = root(S[s * nv]), r1 = root(S[s * nv + a]);
-      if (r0 != r1) parent[std::max(r0, r1)] = std::min(r0, r1);
-    }
-  comp.assign(static_cast<std::size_t>(n), -1);
-  int count = 0;
-  for (int v = 0; v < n; ++v) {
-    const int r = root(v);
-    if (comp[r] < 0) comp[r] = count++;
-    comp[v] = comp[r];
-  }
-  return count;
-}
 
 inline int arap_thread_count(const ArapOptions& o) {
 #ifdef _OPENMP
@@ -325,12 +301,18 @@ class ArapSolver {
     const std::size_t nsg = good_index.size();
 
     // A component entirely inside the ROI without a handle is singular.
-    std::vector<int> comp;
-    const int ncomp = detail::simplex_components(Sg.data(), nsg, nv, n, comp);
+    // Vertices in no good simplex are singleton components.
+    using RowMatI = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const Eigen::Map<const RowMatI> Fg(Sg.data(), static_cast<Eigen::Index>(nsg), nv);
+    Eigen::VectorXi comp;
+    int ncomp = mesh::connected_components(Fg, n, comp);
+    std::vector<unsigned char> referenced(static_cast<std::size_t>(n), 0);
+    for (int v = 0; v < n; ++v) {
+      referenced[v] = comp[v] >= 0;
+      if (comp[v] < 0) comp[v] = ncomp++;
+    }
     std::vector<int> comp_size(ncomp, 0), comp_first(ncomp, -1);
     std::vector<unsigned char> comp_anchored(ncomp, 0);
-    std::vector<unsigned char> referenced(static_cast<std::size_t>(n), 0);
-    for (int v : Sg) referenced[v] = 1;
     for (int v = 0; v < n; ++v) {
       const int c = comp[v];
       if (comp_first[c] < 0) comp_first[c] = v;
@@ -454,6 +436,13 @@ class ArapSolver {
     if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
 
     std::string note;
+    if (nv == 3) {
+      const auto nm = mesh::non_manifold_edges(Fg, n);
+      if (!nm.empty())
+        note += to_string(nm.size()) + " non-manifold edges (first: " + to_string(nm[0][0]) + "-" + to_string(nm[0][1]) +
+                ") handled as ordinary edges";
+    }
+    if (!note.empty() && degenerate) note += "; ";
     if (degenerate)
       note += "skipped " + to_string(degenerate) + " degenerate simplices (first: F row " + to_string(first_degenerate) + ")";
     if (n_excluded) {

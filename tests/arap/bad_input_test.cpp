@@ -1,0 +1,248 @@
+// ARAP: bad input gives a clear status, leaves U untouched, never crashes.
+#include <catch2/catch.hpp>
+
+#include <deform/io/obj.hpp>
+
+#include <fstream>
+
+#include "arap/arap_fixtures.hpp"
+
+using deform::ArapOptions;
+using deform::ArapSolver;
+using deform::StatusCode;
+using deform::UnhandledComponents;
+
+namespace {
+
+struct Scene {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  std::vector<int> h;
+  Eigen::MatrixXd P;
+};
+
+Scene bar() {
+  Scene s;
+  deform::mesh::make_grid(8, 3, 2.0, 1.0, s.V, s.F);
+  s.h = arap_test::ends(s.V, 1e-9, 2.0 - 1e-9);
+  s.P = arap_test::targets(s.V, s.h, 1e-9, 0.0, 0.8, 2.0);
+  return s;
+}
+
+bool mentions(const deform::Status& s, const std::string& what) { return s.message().find(what) != std::string::npos; }
+
+}  // namespace
+
+TEST_CASE("ARAP bad input: empty mesh") {
+  ArapSolver<double, 3> solver;
+  const Eigen::MatrixXd V(0, 3);
+  const Eigen::MatrixXi F(0, 3);
+  CHECK(solver.compute(V, F, {}).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "empty"));
+  Eigen::MatrixXd U(0, 3);
+  CHECK(solver.solve(Eigen::MatrixXd(0, 3), U).status.code() == StatusCode::NotInitialized);
+}
+
+TEST_CASE("ARAP bad input: F index out of range, wrong shapes") {
+  Scene s = bar();
+  s.F(5, 1) = static_cast<int>(s.V.rows());
+  ArapSolver<double, 3> solver;
+  CHECK(solver.compute(s.V, s.F, s.h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "F(5, 1)"));
+  s.F(5, 1) = -1;
+  CHECK(mentions(solver.compute(s.V, s.F, s.h).info(), "F(5, 1)"));
+  const Eigen::MatrixXi F2 = s.F.leftCols(2);
+  CHECK(solver.compute(s.V, F2, s.h).info().code() == StatusCode::InvalidInput);
+  const Eigen::MatrixXi T(3, 4);
+  ArapSolver<double, 2> flat;
+  const Eigen::MatrixXd V2 = s.V.leftCols(2);
+  CHECK(flat.compute(V2, T, s.h).info().code() == StatusCode::InvalidInput);  // tets need 3D
+}
+
+TEST_CASE("ARAP bad input: handles out of range or repeated") {
+  Scene s = bar();
+  ArapSolver<double, 3> solver;
+  auto h = s.h;
+  h.push_back(static_cast<int>(s.V.rows()) + 3);
+  CHECK(solver.compute(s.V, s.F, h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "out of range"));
+  h = s.h;
+  h.push_back(s.h[2]);
+  CHECK(solver.compute(s.V, s.F, h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "vertex " + std::to_string(s.h[2]) + " is repeated"));
+}
+
+TEST_CASE("ARAP bad input: handle_positions and U of the wrong size, NaN targets; U untouched") {
+  Scene s = bar();
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
+  const Eigen::MatrixXd U0 = s.V * 1.5;
+  Eigen::MatrixXd U = U0;
+  auto r = solver.solve(s.P.topRows(s.P.rows() - 1), U);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "handle_positions"));
+  CHECK(U == U0);
+  Eigen::MatrixXd P = s.P;
+  P(3, 1) = std::nan("");
+  r = solver.solve(P, U);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "handle_positions(3, 1)"));
+  CHECK(U == U0);
+  Eigen::MatrixXd Ubad(s.V.rows() + 1, 3);
+  CHECK(solver.solve(s.P, Ubad).status.code() == StatusCode::InvalidInput);
+  Eigen::MatrixXd Unan = U0;
+  const int free_vertex = 12;  // interior of the bar
+  REQUIRE(std::find(s.h.begin(), s.h.end(), free_vertex) == s.h.end());
+  Unan(free_vertex, 0) = std::nan("");
+  const Eigen::MatrixXd Unan0 = Unan;
+  CHECK(solver.solve(s.P, Unan).status.code() == StatusCode::InvalidInput);
+  CHECK(Unan.cwiseEqual(Unan0).count() == Unan.size() - 1);  // NaN != NaN: all else equal
+}
+
+TEST_CASE("ARAP bad input: NaN in V") {
+  Scene s = bar();
+  s.V(7, 2) = std::numeric_limits<double>::infinity();
+  ArapSolver<double, 3> solver;
+  CHECK(solver.compute(s.V, s.F, s.h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "V(7, 2)"));
+}
+
+TEST_CASE("ARAP: a failed compute keeps the previous factorization usable") {
+  Scene s = bar();
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
+  Eigen::MatrixXd V = s.V;
+  V(0, 0) = std::nan("");
+  CHECK_FALSE(solver.compute(V, s.F, s.h).info().ok());
+  Eigen::MatrixXd U = s.V;
+  const auto r = solver.solve(s.P, U);
+  CHECK(r.status.ok());
+  CHECK(r.iterations > 0);
+  CHECK(solver.factorizations() == 1);
+}
+
+TEST_CASE("ARAP: a component without handles is named; KeepInPlace leaves it") {
+  Scene a = bar();
+  // Second copy, shifted, no handles.
+  const Eigen::Index n = a.V.rows();
+  Eigen::MatrixXd V(2 * n, 3);
+  V << a.V, a.V.rowwise() + Eigen::RowVector3d(0, 5, 0);
+  Eigen::MatrixXi F(2 * a.F.rows(), 3);
+  F << a.F, a.F.array() + static_cast<int>(n);
+  ArapSolver<double, 3> solver;
+  CHECK(solver.compute(V, F, a.h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "component 1 of 2"));
+  CHECK(mentions(solver.info(), "including vertex " + std::to_string(n)));
+  ArapOptions o;
+  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  REQUIRE(solver.compute(V, F, a.h, o).info().ok());
+  CHECK(mentions(solver.info(), "kept 1 components"));
+  Eigen::MatrixXd U = V;
+  U.bottomRows(n).array() += 0.25;  // whatever the caller had there stays
+  const Eigen::MatrixXd bottom = U.bottomRows(n);
+  const auto r = solver.solve(a.P, U);
+  REQUIRE(r.status.ok());
+  CHECK(U.bottomRows(n) == bottom);
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+}
+
+TEST_CASE("ARAP: unreferenced vertices are named, or kept in place") {
+  Scene s = bar();
+  Eigen::MatrixXd V(s.V.rows() + 1, 3);
+  V << s.V, Eigen::RowVector3d(9, 9, 9);
+  const int lonely = static_cast<int>(s.V.rows());
+  ArapSolver<double, 3> solver;
+  CHECK(solver.compute(V, s.F, s.h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "vertex " + std::to_string(lonely) + " is referenced by no"));
+  ArapOptions o;
+  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  REQUIRE(solver.compute(V, s.F, s.h, o).info().ok());
+  Eigen::MatrixXd U = V;
+  REQUIRE(solver.solve(s.P, U).status.ok());
+  CHECK(U.row(lonely) == V.row(lonely));
+  // As a handle it is fine without any option, and goes to its target.
+  auto h = s.h;
+  h.push_back(lonely);
+  Eigen::MatrixXd P(s.P.rows() + 1, 3);
+  P << s.P, Eigen::RowVector3d(1, 2, 3);
+  REQUIRE(solver.compute(V, s.F, h).info().ok());
+  REQUIRE(solver.solve(P, U).status.ok());
+  CHECK(U.row(lonely) == Eigen::RowVector3d(1, 2, 3));
+}
+
+TEST_CASE("ARAP: degenerate triangles are skipped and counted") {
+  Scene s = bar();
+  // Collapse interior vertex 12 onto its neighbour 13: its faces get zero area
+  // (and vertex 12 keeps its other faces, which become slivers or stay fine).
+  s.F(4, 1) = s.F(4, 0);  // a repeated index: zero area
+  Eigen::MatrixXd V = s.V;
+  const int a = s.F(10, 0), b = s.F(10, 1), c = s.F(10, 2);
+  const bool c_free = std::find(s.h.begin(), s.h.end(), c) == s.h.end();
+  if (c_free) V.row(c) = 0.5 * (V.row(a) + V.row(b));  // collinear: zero area
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(V, s.F, s.h).info().ok());
+  CHECK(solver.degenerate_simplices() >= 1 + (c_free ? 1 : 0));
+  CHECK(mentions(solver.info(), "degenerate"));
+  CHECK(mentions(solver.info(), "F row 4"));
+  Eigen::MatrixXd U = V;
+  const auto r = solver.solve(s.P, U);
+  REQUIRE(r.status.ok());
+  CHECK(U.allFinite());
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+}
+
+TEST_CASE("ARAP: non-manifold edges are reported and solved through") {
+  Scene s = bar();
+  // A fin: an extra triangle on an interior edge of the bar.
+  const int a = s.F(20, 0), b = s.F(20, 1);
+  Eigen::MatrixXd V(s.V.rows() + 1, 3);
+  V << s.V, 0.5 * (s.V.row(a) + s.V.row(b)) + Eigen::RowVector3d(0, 0, 0.3);
+  Eigen::MatrixXi F(s.F.rows() + 1, 3);
+  F << s.F, Eigen::RowVector3i(a, b, static_cast<int>(s.V.rows()));
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(V, F, s.h).info().ok());
+  CHECK(mentions(solver.info(), "1 non-manifold edges"));
+  Eigen::MatrixXd U = V;
+  const auto r = solver.solve(s.P, U);
+  REQUIRE(r.status.ok());
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+}
+
+TEST_CASE("ARAP: the teapot (4 components, seams)") {
+  const std::string path = DEFORM_SHARED_DIR "/meshes/teapot.obj";
+  if (!std::ifstream(path)) {
+    WARN("skipped: " << path << " not found");
+    return;
+  }
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  REQUIRE(deform::read_obj(path, V, F).ok());
+  Eigen::VectorXi comp;
+  const int ncomp = deform::mesh::connected_components(F, V.rows(), comp);
+  REQUIRE(ncomp >= 2);
+  // Handles: the lowest and highest vertex of component 0 only.
+  std::vector<int> h;
+  Eigen::Index lo = -1, hi = -1;
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    if (comp[i] != 0) continue;
+    if (lo < 0 || V(i, 1) < V(lo, 1)) lo = i;
+    if (hi < 0 || V(i, 1) > V(hi, 1)) hi = i;
+  }
+  h = {static_cast<int>(lo), static_cast<int>(hi)};
+  Eigen::MatrixXd P(2, 3);
+  P << V.row(lo), V.row(hi) + Eigen::RowVector3d(0.3, 0.2, 0);
+  ArapSolver<double, 3> solver;
+  CHECK(solver.compute(V, F, h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "has no handle"));
+  ArapOptions o;
+  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  o.max_iterations = 20;
+  REQUIRE(solver.compute(V, F, h, o).info().ok());
+  Eigen::MatrixXd U = V;
+  const auto r = solver.solve(P, U);
+  REQUIRE(r.status.ok());
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    if (comp[i] != 0) CHECK(U.row(i) == V.row(i));
+  CHECK((U - V).norm() > 0);
+}
