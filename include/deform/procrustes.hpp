@@ -215,7 +215,7 @@ inline bool spans_too_little(const Eigen::Matrix<double, Dim, Dim>& C) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Dim, Dim>> es(C, Eigen::EigenvaluesOnly);
   const auto& ev = es.eigenvalues();  // ascending
   const double top = ev(Dim - 1);
-  return !(top > 0) || ev(Dim - 2) <= 1e-20 * top * Dim;
+  return !(top > 0) || ev(Dim - 2) <= 1e-12 * top;  // rounding of the scatter is ~1e-16 top
 }
 
 }  // namespace detail
