@@ -1,0 +1,165 @@
+// ARAP variants: Elements on tets and 2D triangles, 2D, float, Anderson, ROI.
+#include <catch2/catch.hpp>
+
+#include "arap/arap_fixtures.hpp"
+
+using deform::ArapAcceleration;
+using deform::ArapEnergy;
+using deform::ArapOptions;
+using deform::ArapSolver;
+
+namespace {
+
+template <class Scalar, int Dim, class DV>
+void check_rigid(const DV& V, const Eigen::MatrixXi& F, const std::vector<int>& h, ArapEnergy energy,
+                 const Eigen::Matrix<double, Dim, Dim>& Q, double tol) {
+  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  const Eigen::MatrixXd W = V * Q.transpose();
+  MatX P(static_cast<Eigen::Index>(h.size()), Dim);
+  for (std::size_t k = 0; k < h.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = W.row(h[k]).template cast<Scalar>();
+  ArapOptions o;
+  o.energy = energy;
+  o.max_iterations = 500;
+  o.tolerance = 0;
+  ArapSolver<Scalar, Dim> solver;
+  const MatX Vs = V.template cast<Scalar>();
+  REQUIRE(solver.compute(Vs, F, h, o).info().ok());
+  MatX U = Vs;
+  const auto r = solver.solve(P, U);
+  REQUIRE(r.status.ok());
+  INFO("energy type " << static_cast<int>(energy));
+  CHECK((U.template cast<double>() - W).cwiseAbs().maxCoeff() < tol);
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-6 * r.initial_energy);
+}
+
+}  // namespace
+
+TEST_CASE("ARAP on tets: rigid motions for every energy, bending is monotone") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi T;
+  deform::mesh::make_tet_box(6, 2, 2, 3.0, 1.0, 1.0, V, T, {0.1, 0, 2});
+  const auto h = arap_test::ends(V, 1e-9, 3.0 - 1e-9);
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.6, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  for (auto e : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
+    check_rigid<double, 3>(V, T, h, e, Q, 1e-7);
+  ArapOptions o;
+  o.energy = ArapEnergy::Elements;
+  o.tolerance = 0;
+  o.max_iterations = 40;
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(V, T, h, o).info().ok());
+  CHECK(solver.cells() == T.rows());
+  Eigen::MatrixXd U = V;
+  const auto r = solver.solve(arap_test::targets(V, h, 1e-9, 0.8, 0.6, 3.0), U);
+  REQUIRE(r.status.ok());
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+  CHECK(r.energy < 0.5 * r.initial_energy);
+}
+
+TEST_CASE("ARAP in 2D, double and float, every energy") {
+  Eigen::MatrixXd V3;
+  Eigen::MatrixXi F;
+  deform::mesh::make_grid(8, 4, 2.0, 1.0, V3, F, {0.15, 0.3, 9});
+  const Eigen::MatrixXd V = V3.leftCols(2);
+  const auto h = arap_test::ends(V, 1e-9, 2.0 - 1e-9);
+  const Eigen::Matrix2d Q = Eigen::Rotation2Dd(0.9).toRotationMatrix();
+  for (auto e : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements}) {
+    check_rigid<double, 2>(V, F, h, e, Q, 1e-7);
+    check_rigid<float, 2>(V, F, h, e, Q, 2e-4);
+  }
+}
+
+TEST_CASE("ARAP float agrees with double in 3D") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_tube(10, 10, 0.5, 3.0, V, F);
+  const auto h = arap_test::ends(V, 1e-9, 3.0 - 1e-9);
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 0.9, 0.4, 3.0);
+  ArapOptions o;
+  o.max_iterations = 30;
+  o.tolerance = 0;
+  ArapSolver<double, 3> sd;
+  ArapSolver<float, 3> sf;
+  REQUIRE(sd.compute(V, F, h, o).info().ok());
+  const Eigen::MatrixXf Vf = V.cast<float>();
+  REQUIRE(sf.compute(Vf, F, h, o).info().ok());
+  Eigen::MatrixXd Ud = V;
+  Eigen::MatrixXf Uf = Vf;
+  const auto rd = sd.solve(P, Ud);
+  const Eigen::MatrixXf Pf = P.cast<float>();
+  const auto rf = sf.solve(Pf, Uf);
+  REQUIRE(rd.status.ok());
+  REQUIRE(rf.status.ok());
+  CHECK((Uf.cast<double>() - Ud).cwiseAbs().maxCoeff() < 1e-3);
+  CHECK(rf.energy == Approx(rd.energy).epsilon(1e-3));
+}
+
+TEST_CASE("ARAP Anderson: monotone, fewer iterations to the same energy") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
+  const auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
+  ArapOptions o;
+  o.max_iterations = 3000;
+  o.tolerance = 1e-6;
+  ArapSolver<double, 3> plain, fast;
+  REQUIRE(plain.compute(V, F, h, o).info().ok());
+  o.acceleration = ArapAcceleration::Anderson;
+  REQUIRE(fast.compute(V, F, h, o).info().ok());
+  Eigen::MatrixXd Up = V, Ua = V;
+  const auto rp = plain.solve(P, Up);
+  const auto ra = fast.solve(P, Ua);
+  REQUIRE(rp.status.ok());
+  REQUIRE(ra.status.ok());
+  CHECK(rp.converged);
+  CHECK(ra.converged);
+  CHECK(arap_test::max_increase(ra.energy_history) <= 0.0);
+  INFO("plain " << rp.iterations << " anderson " << ra.iterations << " rejected " << ra.rejected_accelerations);
+  CHECK(ra.iterations * 3 <= rp.iterations);
+  CHECK(ra.energy <= rp.energy * (1 + 1e-4));
+}
+
+TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, same as fixing them") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_grid(30, 6, 5.0, 1.0, V, F, {0.1, 0.2, 4});
+  // ROI: x in [1, 3]; handles: x <= 1.2 fixed, x in [2.8, 3] moved.
+  std::vector<int> roi, h, h_move;
+  for (int i = 0; i < V.rows(); ++i) {
+    if (V(i, 0) >= 1 - 1e-9 && V(i, 0) <= 3 + 1e-9) roi.push_back(i);
+    if (V(i, 0) >= 1 - 1e-9 && V(i, 0) <= 1.2) h.push_back(i);
+  }
+  for (int i = 0; i < V.rows(); ++i)
+    if (V(i, 0) >= 2.8 && V(i, 0) <= 3 + 1e-9) h.push_back(i);
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(h.size()), 3);
+  for (std::size_t k = 0; k < h.size(); ++k)
+    P.row(static_cast<Eigen::Index>(k)) = V.row(h[k]) + (V(h[k], 0) > 2 ? Eigen::RowVector3d(0, 0.2, 0.3) : Eigen::RowVector3d::Zero());
+  ArapOptions o;
+  o.roi = roi;
+  o.max_iterations = 50;
+  o.tolerance = 0;
+  ArapSolver<double, 3> local;
+  REQUIRE(local.compute(V, F, h, o).info().ok());
+  CHECK(local.system_size() < V.rows() / 2);
+  Eigen::MatrixXd U = V;
+  const auto r = local.solve(P, U);
+  REQUIRE(r.status.ok());
+  for (int i = 0; i < V.rows(); ++i)
+    if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) CHECK(U.row(i) == V.row(i));
+  // Reference: the whole mesh, every vertex outside the ROI a handle at rest.
+  std::vector<int> hall = h;
+  Eigen::MatrixXd Pall = P;
+  for (int i = 0; i < V.rows(); ++i)
+    if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) {
+      hall.push_back(i);
+      Pall.conservativeResize(Pall.rows() + 1, 3);
+      Pall.bottomRows(1) = V.row(i);
+    }
+  o.roi.clear();
+  ArapSolver<double, 3> whole;
+  REQUIRE(whole.compute(V, F, hall, o).info().ok());
+  Eigen::MatrixXd Uw = V;
+  REQUIRE(whole.solve(Pall, Uw).status.ok());
+  CHECK((U - Uw).cwiseAbs().maxCoeff() < 1e-10);
+}
