@@ -382,9 +382,33 @@ inline Status read_file_fully(const std::string& path, std::string& buf) {
   return Status();
 }
 
-inline Status with_path(const std::string& path, Status s) {
-  if (s.ok() || s.code() == StatusCode::IoError) return s;
-  return Status(s.code(), path + ": " + s.message());
+/// Shared body of the read_obj overloads: load(buf) fills the buffer, the
+/// parse errors get "path: " in front when a path is given.
+template <class Load>
+Status read_obj_with(Load&& load, const std::string* path, bool keep_attributes, ObjMesh& mesh,
+                     ObjReadInfo* info) {
+  return guarded([&]() -> Status {
+    std::string buf;
+    Status s = load(buf);
+    if (!s.ok()) return s;
+    s = parse_obj_buffer(buf, mesh, keep_attributes, info);
+    if (s.ok() || !path) return s;
+    return Status(s.code(), *path + ": " + s.message());
+  });
+}
+
+/// V/F-only read: outputs are swapped in on success and empty otherwise.
+template <class Load>
+Status read_obj_vf(Load&& load, const std::string* path, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+  V.resize(0, 3);
+  F.resize(0, 3);
+  ObjMesh m;
+  const Status s = read_obj_with(load, path, false, m, nullptr);
+  if (s.ok()) {
+    V.swap(m.V);
+    F.swap(m.F);
+  }
+  return s;
 }
 
 /// Buffered writer to a FILE* or an std::ostream; remembers the first failure.
@@ -468,35 +492,13 @@ void write_obj_body(ObjWriter& w, const Eigen::MatrixBase<DV>& V, const Eigen::M
 /// Reads an OBJ from a stream. V: #V by 3, F: #F by 3 (0-based triangles).
 /// On failure V and F are empty and the message names the line.
 inline Status read_obj(std::istream& in, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
-  V.resize(0, 3);
-  F.resize(0, 3);
-  return detail::guarded([&]() -> Status {
-    std::string buf;
-    Status s = detail::read_stream_fully(in, buf);
-    ObjMesh m;
-    if (s.ok()) s = detail::parse_obj_buffer(buf, m, false, nullptr);
-    if (!s.ok()) return s;
-    V.swap(m.V);
-    F.swap(m.F);
-    return s;
-  });
+  return detail::read_obj_vf([&](std::string& buf) { return detail::read_stream_fully(in, buf); }, nullptr, V, F);
 }
 
 /// Reads an OBJ file; see read_obj(std::istream&, ...). A missing or
 /// unreadable file gives IoError; a malformed one InvalidInput "path: line N: ...".
 inline Status read_obj(const std::string& path, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
-  V.resize(0, 3);
-  F.resize(0, 3);
-  return detail::guarded([&]() -> Status {
-    std::string buf;
-    Status s = detail::read_file_fully(path, buf);
-    ObjMesh m;
-    if (s.ok()) s = detail::with_path(path, detail::parse_obj_buffer(buf, m, false, nullptr));
-    if (!s.ok()) return s;
-    V.swap(m.V);
-    F.swap(m.F);
-    return s;
-  });
+  return detail::read_obj_vf([&](std::string& buf) { return detail::read_file_fully(path, buf); }, &path, V, F);
 }
 
 /// Reads an OBJ with its texture coordinates and normals, and optionally
@@ -504,23 +506,15 @@ inline Status read_obj(const std::string& path, Eigen::MatrixXd& V, Eigen::Matri
 /// reset to empty and `info` holds the counts up to the failing line.
 inline Status read_obj(std::istream& in, ObjMesh& mesh, ObjReadInfo* info = nullptr) {
   mesh = ObjMesh();
-  return detail::guarded([&]() -> Status {
-    std::string buf;
-    Status s = detail::read_stream_fully(in, buf);
-    if (s.ok()) s = detail::parse_obj_buffer(buf, mesh, true, info);
-    return s;
-  });
+  return detail::read_obj_with([&](std::string& buf) { return detail::read_stream_fully(in, buf); }, nullptr,
+                               true, mesh, info);
 }
 
 /// File version of read_obj(std::istream&, ObjMesh&, ObjReadInfo*).
 inline Status read_obj(const std::string& path, ObjMesh& mesh, ObjReadInfo* info = nullptr) {
   mesh = ObjMesh();
-  return detail::guarded([&]() -> Status {
-    std::string buf;
-    Status s = detail::read_file_fully(path, buf);
-    if (s.ok()) s = detail::with_path(path, detail::parse_obj_buffer(buf, mesh, true, info));
-    return s;
-  });
+  return detail::read_obj_with([&](std::string& buf) { return detail::read_file_fully(path, buf); }, &path,
+                               true, mesh, info);
 }
 
 /// Writes vertices and faces. V: #V by 3 (finite), F: #F by k, k >= 3

@@ -93,6 +93,23 @@ inline void triangulate_quad_grid(int nu, int nv, bool wrap_u, bool wrap_v, doub
   }
 }
 
+/// Fills rows i + Nu j of V with map(u, v), u = i du, v = j dv, for the
+/// Nu by Nv parameter lattice; where movable(i, j), u and v are first moved
+/// by up to jitter du, jitter dv (uniform).
+template <class Movable, class Map>
+void sample_lattice(int Nu, int Nv, double du, double dv, double jitter, SplitMix64& rng, Movable&& movable,
+                    Map&& map, Eigen::MatrixXd& V) {
+  for (int j = 0; j < Nv; ++j)
+    for (int i = 0; i < Nu; ++i) {
+      double u = i * du, v = j * dv;
+      if (jitter > 0 && movable(i, j)) {
+        u += jitter * du * rng.symmetric();
+        v += jitter * dv * rng.symmetric();
+      }
+      V.row(i + static_cast<Eigen::Index>(Nu) * j) = map(u, v);
+    }
+}
+
 }  // namespace detail
 
 /// Triangulated plane: nx by ny cells, (nx+1)(ny+1) vertices in z = 0 with
@@ -105,18 +122,11 @@ inline void make_grid(int nx, int ny, double width, double height, Eigen::Matrix
   ny = std::max(ny, 1);
   const double jitter = detail::clamp_jitter(opt.jitter, detail::kMaxSurfaceJitter);
   detail::SplitMix64 rng(opt.seed);
-  const double hx = width / nx, hy = height / ny;
   V.resize(static_cast<Eigen::Index>(nx + 1) * (ny + 1), 3);
-  for (int j = 0; j <= ny; ++j) {
-    for (int i = 0; i <= nx; ++i) {
-      double x = i * hx, y = j * hy;
-      if (jitter > 0 && i > 0 && i < nx && j > 0 && j < ny) {
-        x += jitter * hx * rng.symmetric();
-        y += jitter * hy * rng.symmetric();
-      }
-      V.row(i + static_cast<Eigen::Index>(nx + 1) * j) << x, y, 0.0;
-    }
-  }
+  detail::sample_lattice(
+      nx + 1, ny + 1, width / nx, height / ny, jitter, rng,
+      [&](int i, int j) { return i > 0 && i < nx && j > 0 && j < ny; },
+      [](double x, double y) { return Eigen::RowVector3d(x, y, 0.0); }, V);
   F.resize(2 * static_cast<Eigen::Index>(nx) * ny, 3);
   detail::triangulate_quad_grid(nx, ny, false, false, detail::clamp_fraction(opt.flip_fraction),
                                 rng, F, 0);
@@ -137,17 +147,9 @@ inline void make_tube(int n_around, int n_along, double radius, double length, E
   const double dtheta = 2 * detail::kPi / n_around, dx = length / n_along;
   const Eigen::Index n_ring = static_cast<Eigen::Index>(n_around) * (n_along + 1);
   V.resize(n_ring + 2, 3);
-  for (int k = 0; k <= n_along; ++k) {
-    for (int j = 0; j < n_around; ++j) {
-      double t = j * dtheta, x = k * dx;
-      if (jitter > 0 && k > 0 && k < n_along) {
-        t += jitter * dtheta * rng.symmetric();
-        x += jitter * dx * rng.symmetric();
-      }
-      V.row(j + static_cast<Eigen::Index>(n_around) * k) << x, radius * std::cos(t),
-          radius * std::sin(t);
-    }
-  }
+  detail::sample_lattice(
+      n_around, n_along + 1, dtheta, dx, jitter, rng, [&](int, int k) { return k > 0 && k < n_along; },
+      [&](double t, double x) { return Eigen::RowVector3d(x, radius * std::cos(t), radius * std::sin(t)); }, V);
   V.row(n_ring) << 0.0, 0.0, 0.0;
   V.row(n_ring + 1) << length, 0.0, 0.0;
 
@@ -176,18 +178,12 @@ inline void make_torus(int n_major, int n_minor, double R, double r, Eigen::Matr
   detail::SplitMix64 rng(opt.seed);
   const double du = 2 * detail::kPi / n_major, dv = 2 * detail::kPi / n_minor;
   V.resize(static_cast<Eigen::Index>(n_major) * n_minor, 3);
-  for (int j = 0; j < n_minor; ++j) {
-    for (int i = 0; i < n_major; ++i) {
-      double u = i * du, v = j * dv;
-      if (jitter > 0) {
-        u += jitter * du * rng.symmetric();
-        v += jitter * dv * rng.symmetric();
-      }
-      const double rho = R + r * std::cos(v);
-      V.row(i + static_cast<Eigen::Index>(n_major) * j) << rho * std::cos(u), rho * std::sin(u),
-          r * std::sin(v);
-    }
-  }
+  detail::sample_lattice(n_major, n_minor, du, dv, jitter, rng, [](int, int) { return true; },
+                         [&](double u, double v) {
+                           const double rho = R + r * std::cos(v);
+                           return Eigen::RowVector3d(rho * std::cos(u), rho * std::sin(u), r * std::sin(v));
+                         },
+                         V);
   F.resize(2 * static_cast<Eigen::Index>(n_major) * n_minor, 3);
   detail::triangulate_quad_grid(n_major, n_minor, true, true,
                                 detail::clamp_fraction(opt.flip_fraction), rng, F, 0);
