@@ -65,12 +65,15 @@ inline Eigen::Matrix<double, Dim, Dim> closest_rotation_double(const Eigen::Matr
                                                                RotationMethod method) {
   static_assert(Dim == 2 || Dim == 3, "closest_rotation: Dim must be 2 or 3");
   using Mat = Eigen::Matrix<double, Dim, Dim>;
+  if constexpr (Dim == 3) {
+    RotationPath path;
+    if (method == RotationMethod::Fast) return rotation_fast3(M, path);  // checks M itself
+  }
   if (!all_finite(M)) return Mat::Identity();
   if constexpr (Dim == 2) {
     if (method == RotationMethod::JacobiSvd) return rotation_jacobi_svd<double, 2>(M);
     return rotation_closed2(M);
   } else {
-    RotationPath path;
     switch (method) {
       case RotationMethod::JacobiSvd: return rotation_jacobi_svd<double, 3>(M);
       case RotationMethod::HornJacobi: return rotation_horn_jacobi(M);
@@ -78,7 +81,7 @@ inline Eigen::Matrix<double, Dim, Dim> closest_rotation_double(const Eigen::Matr
       case RotationMethod::Mueller: return rotation_mueller(M, Eigen::Vector4d(1, 0, 0, 0), 20);
       case RotationMethod::Fast: break;
     }
-    return rotation_fast3(M, path);
+    return Mat::Identity();  // unreachable: Fast returned above
   }
 }
 

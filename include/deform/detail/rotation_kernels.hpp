@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "deform/detail/rotation_quat.hpp"
 
@@ -31,16 +32,26 @@ inline bool all_finite(const Eigen::MatrixBase<Derived>& M) {
   return (M.array() * typename Derived::Scalar(0)).sum() == typename Derived::Scalar(0);
 }
 
-/// Scales M by the power of two 2^-e with max |M_ij| in [0.5, 1): exact, and it
-/// removes overflow/underflow of |M|^2 and det M for 1e-300 .. 1e300 inputs.
-/// Returns false for the zero matrix.
+/// 2^-k with x * 2^-k in [0.5, 1) for finite x > 0 (clamped to the normal
+/// range): exact scaling that removes overflow/underflow of |M|^2, det M.
+inline double pow2_inverse_scale(double x) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  std::int64_t e = static_cast<std::int64_t>((bits >> 52) & 0x7ff);
+  std::int64_t f = 2045 - e;
+  f = f < 1 ? 1 : (f > 2046 ? 2046 : f);
+  const std::uint64_t out = static_cast<std::uint64_t>(f) << 52;
+  double r;
+  std::memcpy(&r, &out, sizeof r);
+  return r;
+}
+
+/// Scales M by pow2_inverse_scale(max |M_ij|). Returns false for the zero matrix.
 template <int Dim>
 inline bool scale_pow2(Eigen::Matrix<double, Dim, Dim>& M) {
   const double mx = M.cwiseAbs().maxCoeff();
   if (!(mx > 0)) return false;
-  int e = 0;
-  std::frexp(mx, &e);
-  M *= std::ldexp(1.0, -e);
+  M *= pow2_inverse_scale(mx);
   return true;
 }
 
@@ -71,15 +82,17 @@ inline Mat3d from_row_major(const double (&r)[9]) {
 /// |lambda_newton - tr(R^T M)| <= tol |M|_F. lambda_newton >= lambda_max up to
 /// rounding (Newton from above), so this bounds the suboptimality.
 constexpr double kQcpCertTol = 2e-14;
-constexpr double kQcpStepTol = 1e-11;  ///< Newton stops when the step is below this (relative)
-constexpr int kQcpMaxIter = 24;        ///< cap: clustered roots converge linearly
+constexpr double kQcpStepTol = 1e-7;   ///< first try: stop after a step below this (relative);
+                                       ///< quadratic convergence leaves ~1e-14
+constexpr double kQcpStepTol2 = 1e-13; ///< second try (certificate failed): run to rounding
+constexpr int kQcpMaxIter = 16;        ///< cap per try: clustered roots converge linearly
 
 /// Unchecked QCP on a scaled M (max |M_ij| ~ 1). Returns true when certified.
 inline bool rotation_qcp_scaled(const Mat3d& Ms, Mat3d& R, int* iterations = nullptr) {
   double m[9];
   to_row_major(Ms, m);
   QcpLanes<double> out;
-  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol, out);
+  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol2, out);
   R = from_row_major(out.r);
   if (iterations) *iterations = out.iterations;
   return vabs(out.subopt) <= kQcpCertTol * out.fro;
@@ -103,18 +116,36 @@ inline bool special_input(const Eigen::Matrix<double, Dim, Dim>& M, Eigen::Matri
 }
 
 /// Fast 3D method: QCP (Theobald 2005) on the power-of-two scaled M, accepted
-/// when its certificate holds, else the JacobiSVD reference.
+/// when its certificate holds, else the JacobiSVD reference. One pass over M
+/// does the finiteness test (0 * x != 0 for NaN/Inf), the max and the copy.
 inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
-  Mat3d R;
-  if (special_input<3>(M, R, path)) return R;
-  Mat3d Ms = M;
-  scale_pow2<3>(Ms);
-  if (rotation_qcp_scaled(Ms, R)) {
+  double m[9];
+  double zero = 0, mx = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const double v = M(i, j);
+      m[3 * i + j] = v;
+      zero += v * 0.0;
+      mx = vmax(mx, vabs(v));
+    }
+  if (zero != 0 || !(mx > 0)) {
+    path = zero != 0 ? RotationPath::NonFinite : RotationPath::Zero;
+    return Mat3d::Identity();
+  }
+  const double sc = pow2_inverse_scale(mx);
+  for (double& v : m) v *= sc;
+  QcpLanes<double> out;
+  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol, out);
+  if (!(vabs(out.subopt) <= kQcpCertTol * out.fro)) {  // second try from where Newton stopped
+    const double restart = out.lambda;
+    qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol2, out, &restart);
+  }
+  if (vabs(out.subopt) <= kQcpCertTol * out.fro) {
     path = RotationPath::Fast;
-    return R;
+    return from_row_major(out.r);
   }
   path = RotationPath::Fallback;
-  return rotation_jacobi_svd<double, 3>(Ms);
+  return rotation_jacobi_svd<double, 3>(Mat3d(M * sc));
 }
 
 /// QCP without the certificate/fallback (documented approximate: fails on

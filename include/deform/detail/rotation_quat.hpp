@@ -120,42 +120,47 @@ struct QcpLanes {
   V r[9];       ///< rotation, row-major
   V subopt;     ///< lambda_newton - tr(R^T M): the certificate (<= tol: accept)
   V fro;        ///< |M|_F of the (scaled) input
+  V lambda;     ///< Newton's estimate of lambda_max (an upper bound up to rounding)
   int iterations;
 };
 
 /// QCP kernel on a 3x3 M (row-major, entries of order 1: callers scale by a
-/// power of two first). lambda_0 = sqrt(|M|^2 + 2 sqrt(3) |adj M|_F) >= s1 + s2 + s3
-/// (Cauchy-Schwarz on the pairwise singular-value products); then Newton,
-/// then the eigenvector from adj(K - lambda I), then R(q). The caller accepts a
-/// lane when |subopt| <= tol * fro; otherwise it falls back (clusters of K's
-/// top eigenvalues: det M < 0 with s2 ~ s3, rank 1, -I, ...).
+/// power of two first). Characteristic polynomial of K from M's invariants:
+/// c2 = -2 |M|^2, c1 = -8 det M, c0 = |M|^4 - 4 |adj M|^2 (expand det K in the
+/// singular values). Certified upper start for lambda_max = s1 + s2 + sign(det) s3:
+/// N0 = sqrt(|M|^2 + 2 sqrt(3) |adj M|) >= nuclear norm (Cauchy-Schwarz on
+/// e2 = s1 s2 + s1 s3 + s2 s3), one fixed-point step N1 = sqrt(|M|^2 + 2 sqrt(|adj|^2 +
+/// 2 |det| N0)) (uses e2^2 = |adj|^2 + 2 |det| nuc; contracts >= 9x since
+/// nuc e2 >= 9 s1 s2 s3), and for det < 0, lambda_max = nuc - 2 s3 <= N1 - 2 |det| / |adj|
+/// (s3 >= |det| / |adj|_F). Then Newton, the eigenvector from adj(K - lambda I),
+/// R(q). The caller accepts a lane when |subopt| <= tol * fro; otherwise it
+/// falls back (clusters of K's top eigenvalues: det M < 0 with s2 ~ s3, rank 1, -I).
 template <class V>
-inline void qcp_kernel(const V (&m)[9], int max_iter, V step_tol, QcpLanes<V>& out) {
-  // adj(M) rows = cofactors; det from the first row.
+inline void qcp_kernel(const V (&m)[9], int max_iter, V step_tol, QcpLanes<V>& out, const V* restart = nullptr) {
   const V a0 = m[4] * m[8] - m[5] * m[7], a1 = m[5] * m[6] - m[3] * m[8], a2 = m[3] * m[7] - m[4] * m[6];
   const V a3 = m[2] * m[7] - m[1] * m[8], a4 = m[0] * m[8] - m[2] * m[6], a5 = m[1] * m[6] - m[0] * m[7];
   const V a6 = m[1] * m[5] - m[2] * m[4], a7 = m[2] * m[3] - m[0] * m[5], a8 = m[0] * m[4] - m[1] * m[3];
   const V det = m[0] * a0 + m[1] * a1 + m[2] * a2;
-  V f2 = V(0), adj2 = V(0);
-  for (int i = 0; i < 9; ++i) f2 = f2 + m[i] * m[i];
-  adj2 = a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5 + a6 * a6 + a7 * a7 + a8 * a8;
+  // tree sums: this kernel is latency-bound
+  const V f2 = ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
+               ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+  const V adj2 = ((a0 * a0 + a1 * a1) + (a2 * a2 + a3 * a3)) + ((a4 * a4 + a5 * a5) + (a6 * a6 + a7 * a7)) + a8 * a8;
+  const V adjn = vsqrt(adj2);
+  const V adet = vabs(det);
+  const V n0 = vsqrt(f2 + V(2 * 1.7320508075688772) * adjn);
+  const V n1 = vsqrt(f2 + V(2) * vsqrt(adj2 + V(2) * adet * n0));
+  const V lam0 = restart ? *restart : select(det < V(0), n1 - V(2) * adet / adjn, n1) * V(1 + 1e-15);
+  const V c0 = f2 * f2 - V(4) * adj2;
+  const V lam = newton_lambda_max(V(-2) * f2, V(-8) * det, c0, lam0, step_tol * lam0, max_iter, out.iterations);
   V k[10];
   horn_matrix(m, k);
-  // det K by Laplace expansion over the 2x2 minors of rows (0,1) and (2,3).
-  const V s0 = k[0] * k[4] - k[1] * k[1], s1 = k[0] * k[5] - k[1] * k[2], s2 = k[0] * k[6] - k[1] * k[3];
-  const V s3 = k[1] * k[5] - k[4] * k[2], s4 = k[1] * k[6] - k[4] * k[3], s5 = k[2] * k[6] - k[5] * k[3];
-  const V c5 = k[7] * k[9] - k[8] * k[8], c4 = k[5] * k[9] - k[6] * k[8], c3 = k[5] * k[8] - k[6] * k[7];
-  const V c2 = k[2] * k[9] - k[3] * k[8], c1 = k[2] * k[8] - k[3] * k[7], c0 = k[2] * k[6] - k[3] * k[5];
-  const V detk = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
-  const V lam0 = vsqrt(f2 + V(2 * 1.7320508075688772) * vsqrt(adj2)) * V(1 + 1e-15);
-  const V lam = newton_lambda_max(V(-2) * f2, V(-8) * det, detk, lam0, step_tol * lam0, max_iter,
-                                  out.iterations);
   V q[4];
   adjugate_best_column(k, lam, q);
   quaternion_to_matrix(q, out.r);
-  V tr = V(0);
-  for (int i = 0; i < 9; ++i) tr = tr + out.r[i] * m[i];
+  const V tr = ((out.r[0] * m[0] + out.r[1] * m[1]) + (out.r[2] * m[2] + out.r[3] * m[3])) +
+               ((out.r[4] * m[4] + out.r[5] * m[5]) + (out.r[6] * m[6] + out.r[7] * m[7])) + out.r[8] * m[8];
   out.subopt = lam - tr;
+  out.lambda = lam;
   out.fro = vsqrt(f2);
 }
 
