@@ -15,7 +15,6 @@ target_compile_definitions(deform_catch_main PUBLIC
 # each TEST_CASE is its own ctest entry, so a failure is named by case.
 file(GLOB_RECURSE DEFORM_TEST_SOURCES CONFIGURE_DEPENDS
   RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-list(FILTER DEFORM_TEST_SOURCES EXCLUDE REGEX "^consumer/")
 foreach(src IN LISTS DEFORM_TEST_SOURCES)
   string(REGEX REPLACE "_test\\.cpp$" "" name "${src}")
   string(REPLACE "/" "_" name "test_${name}")
@@ -30,7 +29,7 @@ add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}
     -DDEFORM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
     -DDEFORM_BINARY_DIR=${PROJECT_BINARY_DIR}
-    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DCONSUMER_SOURCE_DIR=${PROJECT_SOURCE_DIR}/examples/consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
     -DGENERATOR=${CMAKE_GENERATOR}
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+    -P ${PROJECT_SOURCE_DIR}/examples/consumer/run_consumer_test.cmake)
