@@ -68,11 +68,12 @@ inline Eigen::Matrix<double, Dim, Dim> closest_rotation_double(const Eigen::Matr
   if constexpr (Dim == 3) {
     RotationPath path;
     if (method == RotationMethod::Fast) return rotation_fast3(M, path);  // checks M itself
+  } else {
+    if (method != RotationMethod::JacobiSvd) return rotation_closed2(M);  // checks M itself
   }
   if (!all_finite(M)) return Mat::Identity();
   if constexpr (Dim == 2) {
-    if (method == RotationMethod::JacobiSvd) return rotation_jacobi_svd<double, 2>(M);
-    return rotation_closed2(M);
+    return rotation_jacobi_svd<double, 2>(M);
   } else {
     switch (method) {
       case RotationMethod::JacobiSvd: return rotation_jacobi_svd<double, 3>(M);
@@ -154,16 +155,18 @@ void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<S
 
 /// Warm-started form for callers holding last step's rotation R_prev (ARAP
 /// local steps, shape matching): Newton on SO(3) from R_prev (3D; 2D is the
-/// closed form anyway). Safeguard: each step needs a safely positive definite
-/// Hessian and convergence within 4 steps, else the cold Fast method runs,
-/// so the result is never worse than cold. Same bar as Fast.
+/// closed form anyway). Safeguard: R_prev orthonormal (1e-14 double, 1e-6
+/// float), each step with a safely positive definite Hessian, convergence
+/// within 4 steps; else the cold Fast method runs, so the result is never
+/// worse than cold. Same bar as Fast.
 template <class Scalar, int Dim>
 Eigen::Matrix<Scalar, Dim, Dim> closest_rotation_warm(const Eigen::Matrix<Scalar, Dim, Dim>& M,
                                                       const Eigen::Matrix<Scalar, Dim, Dim>& R_prev) {
   if constexpr (Dim == 3) {
+    // R_prev must be orthonormal to the Scalar's rounding, else cold
+    const double orth_tol = std::is_same<Scalar, double>::value ? 1e-14 : 1e-6;
     detail::Mat3d R;
-    if (detail::all_finite(M) &&
-        detail::rotation_warm3(M.template cast<double>(), R_prev.template cast<double>(), R))
+    if (detail::rotation_warm3(M.template cast<double>(), R_prev.template cast<double>(), R, orth_tol))
       return R.template cast<Scalar>();
   } else {
     (void)R_prev;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include "deform/detail/rotation_quat.hpp"
 
@@ -82,7 +83,7 @@ inline Mat3d from_row_major(const double (&r)[9]) {
 /// |lambda_newton - tr(R^T M)| <= tol |M|_F. lambda_newton >= lambda_max up to
 /// rounding (Newton from above), so this bounds the suboptimality.
 constexpr double kQcpCertTol = 2e-14;
-constexpr double kQcpStepTol = 1e-7;   ///< first try: stop after a step below this (relative);
+constexpr double kQcpStepTol = 1e-8;   ///< first try: stop after a step below this (relative);
                                        ///< quadratic convergence leaves ~1e-14
 constexpr double kQcpStepTol2 = 1e-13; ///< second try (certificate failed): run to rounding
 constexpr int kQcpMaxIter = 16;        ///< cap per try: clustered roots converge linearly
@@ -289,42 +290,55 @@ inline Mat3d rotation_mueller(const Mat3d& M, Eigen::Vector4d q, int max_iter, i
   return R;
 }
 
-/// Warm start: Newton on SO(3) from R_prev. With S = R^T M,
-/// tr((R exp[w])^T M) = tr S + g.w - w^T H w / 2 + O(|w|^3), g = axial(S - S^T),
-/// H = tr(S) I - (S + S^T)/2, so w = H^{-1} g. The safeguard: every step needs
-/// H safely positive definite (a local maximum is near: all local maxima of
-/// tr(R^T M) on SO(3) are global) and the step must reach 1e-5 within 4
-/// iterations (remaining error ~ |w|^2); otherwise returns false and the
-/// caller runs the cold method. M must be finite and nonzero.
-inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, int* iterations = nullptr) {
-  Mat3d Ms = M;
-  if (!scale_pow2<3>(Ms) || !all_finite(R_prev)) return false;
-  Eigen::Vector4d q = matrix_to_quaternion(R_prev);
-  if (!all_finite(q)) return false;
+/// Warm start from R_prev. With S = R_prev^T M and Horn's K = K(S) (so that
+/// tr((R_prev R(q))^T M) = q^T K q), write the top eigenvector as q = (1, v):
+/// K q = mu q splits into (mu I - K_vv) v = k_0 and mu = k_00 + k_0 . v, with
+/// K_vv = 2 sym(S) - tr(S) I, k_0 = axial(S - S^T), k_00 = tr S. Iterate from
+/// mu = k_00: one 3x3 solve per step (adjugate, one division); the error
+/// contracts by ~ |k_0| |v| |B^-1| ~ |v|^2 per step (about 6e-4 from 0.05 rad).
+/// Certificate: B = mu I - K_vv positive definite (Sylvester, with a margin)
+/// plus the eigen-equation make mu the largest eigenvalue of K, i.e. the global
+/// optimum (the Schur complement of K - mu I is then 0 and K - mu I <= 0).
+/// Returns false (the caller runs the cold method) when R_prev is not
+/// orthonormal within `orth_tol`, M is zero or not finite, B is not safely
+/// positive definite, or the predicted error stays above 1e-7 after 4 steps.
+inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, double orth_tol, int* iterations = nullptr) {
+  const double mx = M.cwiseAbs().maxCoeff();
+  if (!(mx > 0) || !(mx <= std::numeric_limits<double>::max())) return false;
+  const Mat3d G = R_prev.transpose() * R_prev - Mat3d::Identity();
+  if (!(G.cwiseAbs().maxCoeff() <= orth_tol)) return false;  // also rejects NaN
+  const Mat3d S = R_prev.transpose() * (M * pow2_inverse_scale(mx));
+  const double t = S.trace();
+  const double k1 = S(2, 1) - S(1, 2), k2 = S(0, 2) - S(2, 0), k3 = S(1, 0) - S(0, 1);
+  // B = mu I - K_vv = (mu + t) I - 2 sym(S): off-diagonal part fixed
+  const double o01 = -(S(0, 1) + S(1, 0)), o02 = -(S(0, 2) + S(2, 0)), o12 = -(S(1, 2) + S(2, 1));
+  // start: mu from the diagonal of B at mu = t (independent divisions)
+  double v1 = k1 / (2 * (t - S(0, 0))), v2 = k2 / (2 * (t - S(1, 1))), v3 = k3 / (2 * (t - S(2, 2)));
+  double mu = t + k1 * v1 + k2 * v2 + k3 * v3;
+  if (!(mu > 0) || !(mu < 4 * t)) mu = t, v1 = v2 = v3 = 0;  // diagonal estimate off: plain start
   for (int it = 0; it < 4; ++it) {
-    const Mat3d Rq = quaternion_matrix(q);
-    const Mat3d S = Rq.transpose() * Ms;
-    const Eigen::Vector3d g = skew_axial(S);
-    const double tr = S.trace();
-    // H = tr I - sym(S), LDL^T by hand; pivots must stay well above rounding.
-    const double h00 = tr - S(0, 0), h11 = tr - S(1, 1), h22 = tr - S(2, 2);
-    const double h01 = -0.5 * (S(0, 1) + S(1, 0)), h02 = -0.5 * (S(0, 2) + S(2, 0));
-    const double h12 = -0.5 * (S(1, 2) + S(2, 1));
-    const double floor = 1e-6 * (h00 + h11 + h22);
-    const double d0 = h00;
-    if (!(d0 > floor)) return false;
-    const double l10 = h01 / d0, l20 = h02 / d0;
-    const double d1 = h11 - l10 * h01;
-    if (!(d1 > floor)) return false;
-    const double l21 = (h12 - l20 * h01) / d1;
-    const double d2 = h22 - l20 * h02 - l21 * l21 * d1;
-    if (!(d2 > floor)) return false;
-    const double y0 = g(0), y1 = g(1) - l10 * y0, y2 = g(2) - l20 * y0 - l21 * y1;
-    const double w2 = y2 / d2, w1 = y1 / d1 - l21 * w2, w0 = y0 / d0 - l10 * w1 - l20 * w2;
-    const Eigen::Vector3d w(w0, w1, w2);
-    quaternion_step(q, w);
-    if (w.squaredNorm() <= 1e-10) {
-      R = quaternion_matrix(q);
+    const double d = mu + t;
+    const double b00 = d - 2 * S(0, 0), b11 = d - 2 * S(1, 1), b22 = d - 2 * S(2, 2);
+    const double A00 = b11 * b22 - o12 * o12, A01 = o02 * o12 - o01 * b22, A02 = o01 * o12 - o02 * b11;
+    const double A11 = b00 * b22 - o02 * o02, A12 = o01 * o02 - b00 * o12, A22 = b00 * b11 - o01 * o01;
+    const double det = b00 * A00 + o01 * A01 + o02 * A02;
+    const double fl = 1e-6 * d;
+    if (!(b00 > fl && A22 > fl * fl && det > fl * fl * fl)) return false;
+    const double inv = 1 / det;
+    const double n1 = (A00 * k1 + A01 * k2 + A02 * k3) * inv;
+    const double n2 = (A01 * k1 + A11 * k2 + A12 * k3) * inv;
+    const double n3 = (A02 * k1 + A12 * k2 + A22 * k3) * inv;
+    const double dv2 = (n1 - v1) * (n1 - v1) + (n2 - v2) * (n2 - v2) + (n3 - v3) * (n3 - v3);
+    v1 = n1, v2 = n2, v3 = n3;
+    mu = t + k1 * v1 + k2 * v2 + k3 * v3;
+    // predicted remaining error ~ |dv| |k0| |v| |B^-1|, |B^-1| <= |adj B|_F / det
+    const double adj2 = A00 * A00 + A11 * A11 + A22 * A22 + 2 * (A01 * A01 + A02 * A02 + A12 * A12);
+    const double rho2 = (k1 * k1 + k2 * k2 + k3 * k3) * (v1 * v1 + v2 * v2 + v3 * v3) * adj2 * inv * inv;
+    if (dv2 * rho2 <= 1e-14) {  // remaining error <= ~1e-7 rad: subopt ~1e-14
+      const double q[4] = {1, v1, v2, v3};
+      double r[9];
+      quaternion_to_matrix<double>(q, r);
+      R = R_prev * from_row_major(r);
       if (iterations) *iterations = it + 1;
       return true;
     }
@@ -333,20 +347,19 @@ inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, int* i
 }
 
 /// 2D closed form: tr(R^T M) = c (m00 + m11) + s (m10 - m01) for R = [c -s; s c],
-/// so (c, s) is the unit vector along (m00 + m11, m10 - m01); identity when that is 0.
+/// so (c, s) is the unit vector along (x, y) = (m00 + m11, m10 - m01), scaled
+/// by a power of two first. Identity when (x, y) = 0 (every rotation optimal)
+/// or not finite (any NaN/Inf in M reaches x or y).
 inline Mat2d rotation_closed2(const Mat2d& M) {
-  Mat2d R;
-  RotationPath path;
-  if (special_input<2>(M, R, path)) return R;
   double x = M(0, 0) + M(1, 1), y = M(1, 0) - M(0, 1);
-  const double mx = std::fmax(std::fabs(x), std::fabs(y));
-  if (!(mx > 0)) return Mat2d::Identity();
-  int e = 0;
-  std::frexp(mx, &e);
-  x = std::ldexp(x, -e);
-  y = std::ldexp(y, -e);
-  const double r = std::sqrt(x * x + y * y);
-  const double c = x / r, s = y / r;
+  const double mx = vmax(vabs(x), vabs(y));
+  if (x * 0.0 + y * 0.0 != 0.0 || !(mx > 0)) return Mat2d::Identity();
+  const double sc = pow2_inverse_scale(mx);
+  x *= sc;
+  y *= sc;
+  const double inv = 1.0 / std::sqrt(x * x + y * y);
+  const double c = x * inv, s = y * inv;
+  Mat2d R;
   R << c, -s, s, c;
   return R;
 }

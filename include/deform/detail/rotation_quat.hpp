@@ -7,6 +7,12 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__GNUC__) || defined(__clang__)
+#define DEFORM_ROTATION_INLINE inline __attribute__((always_inline))
+#else
+#define DEFORM_ROTATION_INLINE inline
+#endif
+
 namespace deform::detail {
 
 // Scalar lane operations; SIMD wrappers provide the same names.
@@ -20,7 +26,7 @@ inline double vsqrt(double a) { return std::sqrt(a); }
 /// (Horn 1987, eq. 43 with S = M^T). k = {K00, K01, K02, K03, K11, K12, K13, K22, K23, K33};
 /// m is row-major, m[3 * i + j] = M(i, j).
 template <class V>
-inline void horn_matrix(const V (&m)[9], V (&k)[10]) {
+DEFORM_ROTATION_INLINE void horn_matrix(const V (&m)[9], V (&k)[10]) {
   const V tr = m[0] + m[4] + m[8];
   k[0] = tr;
   k[1] = m[7] - m[5];
@@ -40,7 +46,7 @@ inline void horn_matrix(const V (&m)[9], V (&k)[10]) {
 /// so it is the best-conditioned choice. Branch-free (selects), so SIMD lanes
 /// may pick different columns.
 template <class V>
-inline void adjugate_best_column(const V (&k)[10], V lambda, V (&q)[4]) {
+DEFORM_ROTATION_INLINE void adjugate_best_column(const V (&k)[10], V lambda, V (&q)[4]) {
   const V a00 = k[0] - lambda, a01 = k[1], a02 = k[2], a03 = k[3];
   const V a11 = k[4] - lambda, a12 = k[5], a13 = k[6];
   const V a22 = k[7] - lambda, a23 = k[8], a33 = k[9] - lambda;
@@ -74,7 +80,7 @@ inline void adjugate_best_column(const V (&k)[10], V lambda, V (&q)[4]) {
 /// step that grows or changes sign is rounding noise (clustered roots): stop
 /// there. `iterations` counts steps taken (per lane for SIMD: the max).
 template <class V>
-inline V newton_lambda_max(V c2, V c1, V c0, V lambda0, V step_tol, int max_iter, int& iterations) {
+DEFORM_ROTATION_INLINE V newton_lambda_max(V c2, V c1, V c0, V lambda0, V step_tol, int max_iter, int& iterations) {
   V lam = lambda0;
   V prev = V(std::numeric_limits<double>::infinity());
   auto active = lam == lam;
@@ -96,7 +102,7 @@ inline V newton_lambda_max(V c2, V c1, V c0, V lambda0, V step_tol, int max_iter
 
 /// Rotation matrix of the (unnormalized) quaternion q = (w, x, y, z), row-major.
 template <class V>
-inline void quaternion_to_matrix(const V (&q)[4], V (&r)[9]) {
+DEFORM_ROTATION_INLINE void quaternion_to_matrix(const V (&q)[4], V (&r)[9]) {
   const V w = q[0], x = q[1], y = q[2], z = q[3];
   const V s = V(2) / (w * w + x * x + y * y + z * z);
   const V xs = x * s, ys = y * s, zs = z * s;
@@ -136,7 +142,7 @@ struct QcpLanes {
 /// R(q). The caller accepts a lane when |subopt| <= tol * fro; otherwise it
 /// falls back (clusters of K's top eigenvalues: det M < 0 with s2 ~ s3, rank 1, -I).
 template <class V>
-inline void qcp_kernel(const V (&m)[9], int max_iter, V step_tol, QcpLanes<V>& out, const V* restart = nullptr) {
+DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol, QcpLanes<V>& out, const V* restart = nullptr) {
   const V a0 = m[4] * m[8] - m[5] * m[7], a1 = m[5] * m[6] - m[3] * m[8], a2 = m[3] * m[7] - m[4] * m[6];
   const V a3 = m[2] * m[7] - m[1] * m[8], a4 = m[0] * m[8] - m[2] * m[6], a5 = m[1] * m[6] - m[0] * m[7];
   const V a6 = m[1] * m[5] - m[2] * m[4], a7 = m[2] * m[3] - m[0] * m[5], a8 = m[0] * m[4] - m[1] * m[3];
