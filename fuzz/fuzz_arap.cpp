@@ -5,6 +5,7 @@
 // working; solve returns a finite U or an error with U bit-for-bit unchanged.
 #include <deform/arap.hpp>
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -70,7 +71,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (r.status.ok()) {
     FUZZ_CHECK(U.allFinite());
     for (size_t i = 1; i < r.energy_history.size(); ++i)
-      FUZZ_CHECK(r.energy_history[i] <= r.energy_history[i - 1] * (1 + 1e-9) + 1e-12);
+      FUZZ_CHECK(r.energy_history[i] <=
+                 r.energy_history[i - 1] + 1e-9 * std::abs(r.energy_history[i - 1]) + 1e-12);
   } else {
     FUZZ_CHECK(!r.status.message().empty());
     FUZZ_CHECK(U.cwiseEqual(before).count() == U.size() || !before.allFinite());

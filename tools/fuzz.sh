@@ -16,12 +16,18 @@ if ((${#targets[@]} == 0)); then
   for f in fuzz/fuzz_*.cpp; do targets+=("$(basename "$f" .cpp)"); done
 fi
 cmake --build "$build" --parallel "$(nproc)" --target "${targets[@]}"
+mkdir -p out/fuzz
 for t in "${targets[@]}"; do
   name=${t#fuzz_}
   work=out/fuzz/$name
   mkdir -p "$work/corpus"
   cp -n fuzz/corpus/"$name"/* "$work/corpus/" 2>/dev/null || true
   echo "[fuzz] $t for ${seconds}s" >&2
+  rc=0
   (cd "$work" && "../../../$build/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-     -print_final_stats=1 corpus 2>&1 | tail -n 12 | tee stats.txt)
+     -print_final_stats=1 corpus > log.txt 2>&1) || rc=$?
+  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/log.txt" | grep -o '[0-9]*$' || echo 0)
+  findings=$(ls "$work" | grep -c -E '^(crash|timeout|leak|oom)-' || true)
+  echo "[fuzz] $t: ${runs} executions, exit ${rc}, findings in $work: ${findings}" >&2
+  echo "$t,$seconds,$runs,$rc,$findings" >> out/fuzz/summary.csv
 done
