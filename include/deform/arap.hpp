@@ -14,6 +14,7 @@
 #include <Eigen/SparseCore>
 #include <Eigen/StdVector>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -95,6 +96,7 @@ struct ArapResult {
   double energy = 0;                  ///< energy of the returned U (optimal rotations)
   double initial_energy = 0;          ///< energy of the initial guess (handles at targets)
   std::vector<double> energy_history; ///< energy after each iteration
+  std::vector<double> time_history;   ///< seconds since solve() began, after each iteration
   int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard
 };
 
@@ -206,6 +208,12 @@ class ArapSolver {
   /// Degenerate simplices skipped by the last successful compute().
   int degenerate_simplices() const { return model_.degenerate; }
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
+  /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
+  /// on the last right-hand side, the floor of an iteration's cost.
+  Status repeat_global_step() {
+    if (!ready_ || model_.op.n == 0) return Status::not_initialized("ARAP: nothing to solve");
+    return global_step();
+  }
 
  private:
   struct Model {
@@ -529,8 +537,12 @@ class ArapSolver {
     if (aa) m.aa.reset();
     res.energy_history.clear();
     res.energy_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
+    res.time_history.clear();
+    res.time_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
+    const auto t0 = std::chrono::steady_clock::now();
     double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
     res.initial_energy = E;
+    bool rejected_last = false;
     const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
     for (int it = 0; it < m.opts.max_iterations && n > 0; ++it) {
       Status s = global_step();
@@ -543,11 +555,16 @@ class ArapSolver {
       double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
       if (aa && !(En <= E)) {  // safeguard: plain step G(x) never raises E
         ++res.rejected_accelerations;
+        if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
+        rejected_last = true;
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
         En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      } else {
+        rejected_last = false;
       }
       res.iterations = it + 1;
       res.energy_history.push_back(En);
+      res.time_history.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       const double drop = E - En;
       E = En;
       if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {

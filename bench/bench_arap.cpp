@@ -1,0 +1,197 @@
+// ARAP benchmark: precompute, time per iteration (simplicial vs supernodal),
+// the CHOLMOD-solve floor, iterations and time to a 1e-6 relative energy
+// change (plain and Anderson), and the cost of changing the handles. Writes
+// CSVs into --out DIR, and the scenes (binary) for bench/peer_igl_arap.py,
+// which runs libigl on the same meshes, handles, start and iteration count.
+//   bench_arap [--quick|--full] [--out DIR]
+#include <deform/arap.hpp>
+#include <deform/mesh/generators.hpp>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+
+namespace {
+
+template <class M>
+void write_bin(const std::string& path, const M& A) {
+  const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = A;
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(R.data()), static_cast<std::streamsize>(sizeof(typename M::Scalar) * R.size()));
+}
+
+struct Scene {
+  std::string name;
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  std::vector<int> h;
+  Eigen::MatrixXd P;
+};
+
+// Grid: left side fixed, right side lifted and turned (bending).
+// Tube: one end fixed, the other twisted by 90 degrees and bent.
+Scene make_scene(const std::string& kind, int n_target) {
+  Scene s;
+  s.name = kind + "_" + std::to_string(n_target);
+  double length;
+  if (kind == "grid") {
+    const int ny = std::max(2, static_cast<int>(std::sqrt(n_target / 4.0)));
+    deform::mesh::make_grid(4 * ny, ny, 4.0, 1.0, s.V, s.F, {0.2, 0.1, 1});
+    length = 4.0;
+  } else {
+    const int na = std::max(6, static_cast<int>(std::sqrt(n_target / 8.0)));
+    deform::mesh::make_tube(na, 8 * na, 0.5, 8.0, s.V, s.F, {0.1, 0.0, 1});
+    length = 8.0;
+  }
+  const double tol = 1e-9;
+  for (int i = 0; i < s.V.rows(); ++i)
+    if (s.V(i, 0) <= tol) s.h.push_back(i);
+  for (int i = 0; i < s.V.rows(); ++i)
+    if (s.V(i, 0) >= length - tol) s.h.push_back(i);
+  s.P.resize(static_cast<Eigen::Index>(s.h.size()), 3);
+  const Eigen::Matrix3d twist = Eigen::AngleAxisd(kind == "tube" ? 1.57 : 0.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d bend = Eigen::AngleAxisd(-0.8, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (std::size_t k = 0; k < s.h.size(); ++k) {
+    Eigen::Vector3d p = s.V.row(s.h[k]).transpose();
+    if (p.x() > tol) p = bend * (twist * p - Eigen::Vector3d(length, 0, 0)) + Eigen::Vector3d(0.8 * length, 0, 0.4 * length);
+    s.P.row(static_cast<Eigen::Index>(k)) = p.transpose();
+  }
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bench::Args args = bench::parse_args(argc, argv);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  std::printf("# %s\n", bench::machine_description().c_str());
+  std::vector<int> sizes = {1000, 10000, 100000};
+  if (args.quick()) sizes = {1000, 10000};
+  if (args.full()) sizes.push_back(1000000);
+  const int K = 10;  // iterations compared against libigl
+
+  bench::Csv modes(args.out + "/arap_modes.csv",
+                   "mesh,vertices,mode,precompute_s,iteration_s,solve_floor_s,iteration_over_floor,factor_nnz");
+  bench::Csv conv(args.out + "/arap_convergence.csv",
+                  "mesh,vertices,method,mode,precompute_s,iteration_s,iterations,time_to_tol_s,final_energy,energy_after_K");
+  bench::Csv hist(args.out + "/arap_history.csv", "mesh,vertices,method,iteration,time_s,energy");
+  bench::Csv handles(args.out + "/arap_handles.csv", "mesh,vertices,full_compute_s,add_handle_s,remove_handle_s,ratio_add,ratio_remove");
+  std::ofstream manifest(args.out + "/arap_scenes.csv");
+  manifest << "name,vertices,faces,handles,K,converged_iterations\n";
+
+  for (const std::string kind : {"grid", "tube"}) {
+    for (int n : sizes) {
+      const Scene s = make_scene(kind, n);
+      const int nV = static_cast<int>(s.V.rows());
+      const int reps = nV <= 20000 ? 5 : nV <= 200000 ? 3 : 1;
+      std::printf("== %s: %d vertices, %d faces, %zu handles\n", s.name.c_str(), nV, static_cast<int>(s.F.rows()), s.h.size());
+
+      // Simplicial vs supernodal: precompute, iteration, CHOLMOD-solve floor.
+      double best_iter = 1e300;
+      deform::CholmodMode best_mode = deform::CholmodMode::Simplicial;
+      for (auto mode : {deform::CholmodMode::Simplicial, deform::CholmodMode::Supernodal}) {
+        deform::ArapOptions o;
+        o.cholmod_mode = mode;
+        o.max_iterations = K;
+        o.tolerance = 0;
+        deform::ArapSolver<double, 3> solver;
+        const double pre = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        if (!solver.info().ok()) {
+          std::printf("compute failed: %s\n", solver.info().to_string().c_str());
+          return 1;
+        }
+        std::vector<double> per;
+        for (int r = 0; r < reps; ++r) {
+          Eigen::MatrixXd U = s.V;
+          const auto res = solver.solve(s.P, U);
+          per.push_back(res.time_history.back() / res.iterations);
+        }
+        const double it = bench::median(per);
+        const double floor = bench::median_time(2 * reps + 1, [&] { solver.repeat_global_step(); });
+        const char* mname = mode == deform::CholmodMode::Simplicial ? "simplicial" : "supernodal";
+        std::printf("  %-10s precompute %8.4f s  iteration %8.3f ms  solve floor %8.3f ms  (x%.2f)\n", mname, pre,
+                    1e3 * it, 1e3 * floor, it / floor);
+        modes.row(kind, nV, mname, pre, it, floor, it / floor, 0);
+        if (it < best_iter) best_iter = it, best_mode = mode;
+      }
+
+      // Plain vs Anderson to the 1e-6 tolerance, with the better mode.
+      const int cap = nV <= 20000 ? 20000 : nV <= 200000 ? 3000 : 400;
+      Eigen::MatrixXd U_K;
+      int plain_iterations = 0;
+      for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson}) {
+        deform::ArapOptions o;
+        o.cholmod_mode = best_mode;
+        o.acceleration = acc;
+        o.max_iterations = cap;
+        o.tolerance = 1e-6;
+        deform::ArapSolver<double, 3> solver;
+        const double pre = bench::median_time(1, [&] { solver.compute(s.V, s.F, s.h, o); });
+        Eigen::MatrixXd U = s.V;
+        const auto r = solver.solve(s.P, U);
+        const char* aname = acc == deform::ArapAcceleration::None ? "plain" : "anderson";
+        const double per_it = r.time_history.back() / r.iterations;
+        const double eK = r.iterations >= K ? r.energy_history[K - 1] : r.energy;
+        std::printf("  %-8s %5d iterations%s, %8.3f ms/iteration, %8.3f s to tol, energy %.6g (after %d: %.6g), rejected %d\n",
+                    aname, r.iterations, r.converged ? "" : " (cap)", 1e3 * per_it, r.time_history.back(), r.energy, K,
+                    eK, r.rejected_accelerations);
+        conv.row(kind, nV, aname, best_mode == deform::CholmodMode::Simplicial ? "simplicial" : "supernodal", pre, per_it,
+                 r.iterations, r.time_history.back(), r.energy, eK);
+        for (std::size_t i = 0; i < r.energy_history.size(); ++i)
+          hist.row(kind, nV, aname, i + 1, r.time_history[i], r.energy_history[i]);
+        if (acc == deform::ArapAcceleration::None) {
+          plain_iterations = r.iterations;
+          o.max_iterations = K;
+          o.tolerance = 0;
+          solver.compute(s.V, s.F, s.h, o);
+          U_K = s.V;
+          solver.solve(s.P, U_K);
+        }
+      }
+
+      // Changing the handles: compute again with one more / one fewer.
+      {
+        deform::ArapOptions o;
+        o.cholmod_mode = best_mode;
+        deform::ArapSolver<double, 3> solver;
+        const double full = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        std::vector<int> more = s.h;
+        more.push_back(nV / 2 + 7);
+        const double add = bench::median_time(reps, [&] { solver.compute(s.V, s.F, more, o); });
+        const double remove = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        handles.row(kind, nV, full, add, remove, add / full, remove / full);
+        std::printf("  handles: full compute %.4f s, add one %.4f s (x%.2f), remove one %.4f s (x%.2f)\n", full, add,
+                    add / full, remove, remove / full);
+      }
+
+      // Scene files for the libigl peer.
+      const std::string base = args.out + "/scene_" + s.name;
+      write_bin(base + "_V.bin", s.V);
+      write_bin(base + "_F.bin", s.F);
+      write_bin(base + "_h.bin", Eigen::Map<const Eigen::VectorXi>(s.h.data(), static_cast<Eigen::Index>(s.h.size())));
+      write_bin(base + "_P.bin", s.P);
+      write_bin(base + "_UK.bin", U_K);
+      int conv_iters = 0;
+      if (nV <= 2000) {  // a converged shape to compare with libigl's
+        deform::ArapOptions o;
+        o.cholmod_mode = best_mode;
+        o.max_iterations = std::min(2 * plain_iterations + 200, 5000);
+        o.tolerance = 0;
+        deform::ArapSolver<double, 3> solver;
+        solver.compute(s.V, s.F, s.h, o);
+        Eigen::MatrixXd U = s.V;
+        solver.solve(s.P, U);
+        conv_iters = o.max_iterations;
+        write_bin(base + "_Uconv.bin", U);
+      }
+      manifest << s.name << "," << nV << "," << s.F.rows() << "," << s.h.size() << "," << K << "," << conv_iters << "\n";
+      manifest.flush();
+    }
+  }
+  return 0;
+}
