@@ -5,11 +5,17 @@
 // |R^T R - I|_F, worst |det R - 1|, worst suboptimality (long-double
 // reference), failures (any of the three above the bar: 1e-13 double, 1e-5
 // float; 2e-6 for the float SIMD batch), count. Prints the speed-bar ratios
-// measured in this run. Then: /usr/bin/python3 bench/plot_procrustes.py --out OUT
+// measured in this run. Also writes OUT/procrustes_inputs.bin for
+// bench/peer_igl_fit_rotations.py: the same 3D double inputs, 11 doubles per
+// matrix (class index, M row-major, tr_opt / |M|_F from the long-double
+// reference; 0 for M = 0 or non-finite M).
+// Then: python3 bench/peer_igl_fit_rotations.py --out OUT (needs PyPI libigl)
+//       /usr/bin/python3 bench/plot_procrustes.py --out OUT
 #include <deform/detail/rotation_inputs.hpp>
 #include <deform/procrustes.hpp>
 
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -65,11 +71,28 @@ struct Bench {
             r.ns, double(r.orth), double(r.det), double(r.sub), r.failures, count);
   }
 
+  std::ofstream* dump = nullptr;
+
+  // class, M (row-major), tr_opt / |M|_F: the peer computes its errors against this
+  void dump_inputs(RotationInput c, const Mats<double, 3>& M) {
+    for (const auto& m : M) {
+      double rec[11];
+      rec[0] = double(static_cast<int>(c));
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) rec[1 + 3 * i + j] = m(i, j);
+      rec[10] = double(deform::detail::optimal_trace_ratio<double, 3>(m));
+      dump->write(reinterpret_cast<const char*>(rec), sizeof rec);
+    }
+  }
+
   template <class Scalar, int Dim>
   void run_class(RotationInput c) {
     const long double bar = std::is_same<Scalar, double>::value ? 1e-13L : 1e-5L;
     deform::detail::RotationInputGenerator<Scalar, Dim> gen(2024 + static_cast<unsigned>(c));
     const Mats<Scalar, Dim> M = gen.make(c, count);
+    if constexpr (std::is_same<Scalar, double>::value && Dim == 3) {
+      if (dump) dump_inputs(c, M);
+    }
     Mats<Scalar, Dim> R(M.size());
     const bool gauss = c == RotationInput::Gaussian;
     std::vector<RotationMethod> methods = {RotationMethod::JacobiSvd, RotationMethod::Fast};
@@ -171,6 +194,8 @@ int main(int argc, char** argv) {
   }
   std::printf("# %s\n", bench::machine_description().c_str());
   Bench b{csv, count, repeats};
+  std::ofstream dump(args.out + "/procrustes_inputs.bin", std::ios::binary);
+  if (dump) b.dump = &dump;
   for (int c = 0; c < deform::detail::kRotationInputCount; ++c) {
     const auto cls = static_cast<RotationInput>(c);
     b.run_class<double, 3>(cls);

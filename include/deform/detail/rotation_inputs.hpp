@@ -185,6 +185,22 @@ class RotationInputGenerator {
   std::mt19937_64 rng_;
 };
 
+/// tr_opt / |M|_F = (s1 + .. + sign(det M) s_Dim) / |M|_F in long double
+/// (0 for M = 0 or non-finite M): the reference optimum.
+template <class Scalar, int Dim>
+long double optimal_trace_ratio(const Eigen::Matrix<Scalar, Dim, Dim>& M_in) {
+  using MatL = Eigen::Matrix<long double, Dim, Dim>;
+  const MatL M = M_in.template cast<long double>();
+  if (!M.allFinite()) return 0;
+  const long double fro = M.norm();
+  if (!(fro > 0)) return 0;
+  const MatL Ms = M / fro;  // avoids 1e30^2 issues
+  Eigen::JacobiSVD<MatL> svd(Ms);
+  auto s = svd.singularValues();
+  if (Ms.determinant() < 0) s(Dim - 1) = -s(Dim - 1);
+  return s.sum();
+}
+
 /// Errors of a computed rotation R for input M, in long double:
 /// orthogonality |R^T R - I|_F, |det R - 1|, suboptimality (tr_opt - tr(R^T M)) / |M|_F
 /// (0 for M = 0), and the max-entry distance to M (for exact-rotation inputs).
@@ -208,11 +224,7 @@ RotationError rotation_error(const Eigen::Matrix<Scalar, Dim, Dim>& M_in, const 
   if (!M.allFinite()) return e;
   const long double fro = M.norm();
   if (!(fro > 0)) return e;
-  const MatL Ms = M / fro;  // exact enough in long double; avoids 1e30^2 issues
-  Eigen::JacobiSVD<MatL> svd(Ms);
-  auto s = svd.singularValues();
-  if (Ms.determinant() < 0) s(Dim - 1) = -s(Dim - 1);
-  e.subopt = std::fmax(s.sum() - (R.transpose() * Ms).trace(), 0.0L);
+  e.subopt = std::fmax(optimal_trace_ratio<Scalar, Dim>(M_in) - (R.transpose() * (M / fro)).trace(), 0.0L);
   return e;
 }
 

@@ -116,6 +116,16 @@ inline bool special_input(const Eigen::Matrix<double, Dim, Dim>& M, Eigen::Matri
   return false;
 }
 
+/// Shared prologue: true (R = identity) for NaN/Inf or zero M, else Ms = M
+/// scaled by a power of two.
+inline bool special_or_scaled(const Mat3d& M, Mat3d& R, Mat3d& Ms) {
+  RotationPath path;
+  if (special_input<3>(M, R, path)) return true;
+  Ms = M;
+  scale_pow2<3>(Ms);
+  return false;
+}
+
 /// Fast 3D method: QCP (Theobald 2005) on the power-of-two scaled M, accepted
 /// when its certificate holds, else the JacobiSVD reference. One pass over M
 /// does the finiteness test (0 * x != 0 for NaN/Inf), the max and the copy.
@@ -152,11 +162,8 @@ inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
 /// QCP without the certificate/fallback (documented approximate: fails on
 /// clustered top eigenvalues of K). For the bench's comparison only.
 inline Mat3d rotation_qcp_unchecked(const Mat3d& M) {
-  Mat3d R;
-  RotationPath path;
-  if (special_input<3>(M, R, path)) return R;
-  Mat3d Ms = M;
-  scale_pow2<3>(Ms);
+  Mat3d R, Ms;
+  if (special_or_scaled(M, R, Ms)) return R;
   rotation_qcp_scaled(Ms, R);
   return R;
 }
@@ -165,11 +172,8 @@ inline Mat3d rotation_qcp_unchecked(const Mat3d& M) {
 /// 2013, Alg. 8.5.3) on the 4x4: robust for repeated eigenvalues, slower than
 /// QCP. Sweeps until the off-diagonal part is below 1e-18 |K|_F^2 (max 12).
 inline Mat3d rotation_horn_jacobi(const Mat3d& M) {
-  Mat3d R;
-  RotationPath path;
-  if (special_input<3>(M, R, path)) return R;
-  Mat3d Ms = M;
-  scale_pow2<3>(Ms);
+  Mat3d R, Ms;
+  if (special_or_scaled(M, R, Ms)) return R;
   double m[9], k[10];
   to_row_major(Ms, m);
   horn_matrix<double>(m, k);
@@ -240,30 +244,13 @@ inline Mat3d quaternion_matrix(const Eigen::Vector4d& q) {
   return from_row_major(r);
 }
 
-/// q <- q * (1, w/2) normalized: right-multiplies R(q) by the rotation of
-/// angle 2 atan(|w|/2) ~ |w| about w (a second-order retraction of exp).
-inline void quaternion_step(Eigen::Vector4d& q, const Eigen::Vector3d& w) {
-  const double a = 0.5 * w(0), b = 0.5 * w(1), c = 0.5 * w(2);
-  const Eigen::Vector4d p(q(0) - q(1) * a - q(2) * b - q(3) * c, q(1) + q(0) * a + q(2) * c - q(3) * b,
-                          q(2) + q(0) * b + q(3) * a - q(1) * c, q(3) + q(0) * c + q(1) * b - q(2) * a);
-  q = p.normalized();
-}
-
-/// Axial vector of S - S^T: the gradient of tr((R exp[w])^T M) at w = 0 for S = R^T M.
-inline Eigen::Vector3d skew_axial(const Mat3d& S) {
-  return Eigen::Vector3d(S(2, 1) - S(1, 2), S(0, 2) - S(2, 0), S(1, 0) - S(0, 1));
-}
-
 /// Mueller, Chentanez, Kim, Macklin 2016, "A Robust Method to Extract the
 /// Rotational Part of Deformations", eq. 7: w = sum_i r_i x m_i / (|sum_i r_i . m_i| + eps),
 /// q <- exp(w) q. Approximate by design: `max_iter` steps or |w| < 1e-12.
 /// Starts from q (identity for the cold use). Always a proper rotation.
 inline Mat3d rotation_mueller(const Mat3d& M, Eigen::Vector4d q, int max_iter, int* iterations = nullptr) {
-  Mat3d R;
-  RotationPath path;
-  if (special_input<3>(M, R, path)) return R;
-  Mat3d Ms = M;
-  scale_pow2<3>(Ms);
+  Mat3d R, Ms;
+  if (special_or_scaled(M, R, Ms)) return R;
   R = quaternion_matrix(q);
   int it = 0;
   for (; it < max_iter; ++it) {
