@@ -70,9 +70,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const deform::ArapResult r = solver.solve(targets, U);
   if (r.status.ok()) {
     FUZZ_CHECK(U.allFinite());
+    // Monotone up to rounding: energies near zero carry cancellation error of
+    // the order of eps times the problem's scale.
+    const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
     for (size_t i = 1; i < r.energy_history.size(); ++i)
       FUZZ_CHECK(r.energy_history[i] <=
-                 r.energy_history[i - 1] + 1e-9 * std::abs(r.energy_history[i - 1]) + 1e-12);
+                 r.energy_history[i - 1] + 1e-9 * std::abs(r.energy_history[i - 1]) + 1e-12 * scale);
   } else {
     FUZZ_CHECK(!r.status.message().empty());
     FUZZ_CHECK(U.cwiseEqual(before).count() == U.size() || !before.allFinite());
