@@ -87,8 +87,13 @@ void invariant_under_motion() {
   const Eigen::Matrix<Scalar, Dim, Dim> Q1 = gen.rot().template cast<Scalar>(), Q2 = gen.rot().template cast<Scalar>();
   const Eigen::Matrix<Scalar, 1, Dim> t1 = Eigen::Matrix<Scalar, 1, Dim>::Constant(Scalar(2));
   const Eigen::Matrix<Scalar, 1, Dim> t2 = Eigen::Matrix<Scalar, 1, Dim>::Constant(Scalar(-1));
-  const typename Problem<Scalar, Dim>::Pts A2 = (p.A * Q1.transpose()).rowwise() + t1;
-  const typename Problem<Scalar, Dim>::Pts B2 = (p.B * Q2.transpose()).rowwise() + t2;
+  // row by row: a dynamic-size product would pull in Eigen's GEMM, whose
+  // AVX-512 transpose trips a GCC 12 -Wuninitialized false positive
+  typename Problem<Scalar, Dim>::Pts A2(p.A.rows(), Dim), B2(p.B.rows(), Dim);
+  for (Eigen::Index i = 0; i < p.A.rows(); ++i) {
+    A2.row(i) = (Q1 * p.A.row(i).transpose()).transpose() + t1;
+    B2.row(i) = (Q2 * p.B.row(i).transpose()).transpose() + t2;
+  }
   const auto fit2 = deform::fit_rigid(A2, B2);
   REQUIRE(fit2.status.ok());
   // b2 = Q2 b + t2, a2 = Q1 a + t1  =>  R2 = Q2 R Q1^T
