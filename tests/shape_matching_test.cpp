@@ -156,15 +156,18 @@ TEST_CASE("explicit free flight conserves linear and angular momentum", "[shape_
   std::normal_distribution<double> N(0, 1);
   Eigen::VectorXd m(n);
   for (int i = 0; i < n; ++i) m(i) = U(rng);
-  for (auto mode : {deform::ShapeMatchingMode::Rigid, deform::ShapeMatchingMode::Linear,
-                    deform::ShapeMatchingMode::Quadratic}) {
-    INFO("mode " << int(mode));
+  for (int variant = 0; variant < 5; ++variant) {
+    // 0-2: Rigid, Linear, Quadratic on cluster lists; 3-4: Rigid, Linear with lattice fast summation
+    const auto mode = static_cast<deform::ShapeMatchingMode>(variant % 3);
+    INFO("variant " << variant);
     ShapeMatchingOptions o = free_flight();
     o.mode = mode;
     o.stiffness = 0.7;
     o.threads = 2;
     SM s;
-    s.compute(X, m, cl, o);
+    if (variant < 3) s.compute(X, m, cl, o);
+    else s.compute_lattice(X, m, 0.1, 1, o);
+    REQUIRE(s.uses_fast_summation() == (variant >= 3));
     REQUIRE(s.info().ok());
     // spin about a tilted axis plus a translation plus noise
     Eigen::MatrixXd V(n, 3);
@@ -385,4 +388,49 @@ TEST_CASE("2D float instantiation steps", "[shape_matching]") {
   REQUIRE(s.set_options(o).ok());
   for (int t = 0; t < 50; ++t) REQUIRE(s.step(1.0 / 60).status.ok());
   CHECK(s.positions().allFinite());
+}
+
+TEST_CASE("lattice fast summation matches the cluster-list path", "[shape_matching]") {
+  const double h = 0.1;
+  const Eigen::MatrixXd X = box_points(5, 4, 6, h);
+  const int n = static_cast<int>(X.rows());
+  for (int w : {1, 2}) {
+    std::vector<std::vector<int>> cl;
+    REQUIRE(deform::lattice_clusters(X, h, w, cl).ok());
+    for (auto integrator : {deform::ShapeMatchingIntegrator::Explicit, deform::ShapeMatchingIntegrator::Implicit}) {
+      INFO("w " << w << " integrator " << int(integrator));
+      ShapeMatchingOptions o;
+      o.integrator = integrator;
+      o.stiffness = integrator == deform::ShapeMatchingIntegrator::Explicit ? 0.6 : 1e4;
+      o.ground = true;
+      o.ground_height = -0.05;
+      o.threads = 1;
+      SM a, b;
+      a.compute(X, Eigen::VectorXd::Ones(n), cl, o);
+      b.compute_lattice(X, Eigen::VectorXd::Ones(n), h, w, o);
+      REQUIRE(a.info().ok());
+      REQUIRE(b.info().ok());
+      CHECK_FALSE(a.uses_fast_summation());
+      CHECK(b.uses_fast_summation());
+      Eigen::MatrixXd P = X;
+      P.col(0) *= 1.2;
+      REQUIRE(a.set_positions(P).ok());
+      REQUIRE(b.set_positions(P).ok());
+      REQUIRE(a.pin(2).ok());
+      REQUIRE(b.pin(2).ok());
+      for (int t = 0; t < 30; ++t) {
+        REQUIRE(a.step(1.0 / 60).status.ok());
+        REQUIRE(b.step(1.0 / 60).status.ok());
+      }
+      CHECK((a.positions() - b.positions()).cwiseAbs().maxCoeff() < 1e-9);
+    }
+  }
+  // two particles in one cell: no fast path, same clusters still work
+  Eigen::MatrixXd Y = X;
+  Y.row(1) = Y.row(0);
+  SM c;
+  c.compute_lattice(Y, Eigen::VectorXd::Ones(n), h, 1, ShapeMatchingOptions{});
+  REQUIRE(c.info().ok());
+  CHECK_FALSE(c.uses_fast_summation());
+  CHECK(c.step(1.0 / 60).status.ok());
 }

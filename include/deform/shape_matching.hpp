@@ -17,8 +17,10 @@
 #include <string>
 #include <vector>
 
+#include "deform/clusters.hpp"
 #include "deform/detail/guard.hpp"
 #include "deform/detail/shape_matching_kernels.hpp"
+#include "deform/detail/shape_matching_lattice.hpp"
 #include "deform/procrustes.hpp"
 #include "deform/status.hpp"
 
@@ -139,6 +141,45 @@ class ShapeMatching {
     return *this;
   }
 
+  /// Like compute(), with the clusters built by lattice_clusters(spacing,
+  /// half_width). When each lattice cell holds one particle, cluster sums use
+  /// FastLSM fast summation (Rivers & James 2007): cost per particle
+  /// independent of half_width (Rigid and Linear modes, sleeping off).
+  template <class DerivedX, class DerivedM>
+  ShapeMatching& compute_lattice(const Eigen::MatrixBase<DerivedX>& rest_positions,
+                                 const Eigen::MatrixBase<DerivedM>& masses, double spacing, int half_width,
+                                 const ShapeMatchingOptions& options = {}) {
+    std::vector<std::vector<int>> clusters;
+    Status s = lattice_clusters(rest_positions, spacing, half_width, clusters);
+    if (!s.ok()) {
+      info_ = s;
+      return *this;
+    }
+    compute(rest_positions, masses, clusters, options);
+    if (!info_.ok()) return *this;
+    info_ = detail::guarded([&] {
+      std::vector<std::array<int, 3>> cells(static_cast<size_t>(n_));
+      const Vec lo = x0_.colwise().minCoeff().transpose();
+      for (int i = 0; i < n_; ++i)
+        for (int d = 0; d < 3; ++d)
+          cells[i][d] = d < Dim ? static_cast<int>(std::llround((double(x0_(i, d)) - double(lo(d))) / spacing)) : 0;
+      if (num_clusters() == n_ && lattice_.build(cells, half_width)) {
+        // centred rest data keep the global sums small (rounding)
+        x0_mean_ = x0_.colwise().mean().transpose();
+        x0c_ = x0_.rowwise() - x0_mean_.transpose();
+        c0c_.resize(c0_.size());
+        for (size_t c = 0; c < c0_.size(); ++c) c0c_[c] = c0_[c] - x0_mean_;
+      }
+      return Status::Ok();
+    });
+    return *this;
+  }
+
+  /// True when steps use the lattice fast summation.
+  bool uses_fast_summation() const noexcept {
+    return lattice_.enabled() && opt_.mode != ShapeMatchingMode::Quadratic;
+  }
+
   const Status& info() const noexcept { return info_; }
 
   /// Advances by dt > 0 seconds.
@@ -231,6 +272,15 @@ class ShapeMatching {
   int factorizations() const noexcept {
 #ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
     return llt_.factorizations();
+#else
+    return 0;
+#endif
+  }
+
+  /// Nonzeros of the implicit factor L (0 before the first factorization).
+  double factor_nonzeros() const noexcept {
+#ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
+    return llt_.factor_nonzeros();
 #else
     return 0;
 #endif
@@ -403,6 +453,7 @@ class ShapeMatching {
     t.c0_.resize(C);
     t.q_.resize(total);
     t.Aqq_inv_.resize(C);
+    t.Aqq_.resize(C);
     t.linear_ok_.assign(static_cast<size_t>(C), 0);
     const bool quad = options.mode == ShapeMatchingMode::Quadratic;
     if (quad) t.qq_.resize(total), t.Aqq_quad_inv_.resize(C), t.quad_ok_.assign(static_cast<size_t>(C), 0);
@@ -435,6 +486,7 @@ class ShapeMatching {
           Aqq2 += t.w_[t.member_[j]] * t.qq_[j] * t.qq_[j].transpose();
         }
       }
+      t.Aqq_[c] = Aqq;
       t.linear_ok_[c] = detail::invert_moment(Aqq, t.Aqq_inv_[c]);
       if (!t.linear_ok_[c]) t.Aqq_inv_[c].setZero();
       if (quad) {
@@ -502,7 +554,7 @@ class ShapeMatching {
     offset_.swap(t.offset_), member_.swap(t.member_), pinc_offset_.swap(t.pinc_offset_), pinc_.swap(t.pinc_);
     inc_cluster_.swap(t.inc_cluster_);
     W_.swap(t.W_), c0_.swap(t.c0_), q_.swap(t.q_), qq_.swap(t.qq_);
-    Aqq_inv_.swap(t.Aqq_inv_), Aqq_quad_inv_.swap(t.Aqq_quad_inv_);
+    Aqq_inv_.swap(t.Aqq_inv_), Aqq_.swap(t.Aqq_), Aqq_quad_inv_.swap(t.Aqq_quad_inv_);
     linear_ok_.swap(t.linear_ok_), quad_ok_.swap(t.quad_ok_);
     R_.swap(t.R_), Sp_.swap(t.Sp_), Apq_.swap(t.Apq_), G_.swap(t.G_), GQ_.swap(t.GQ_), cm_.swap(t.cm_);
     active_.swap(t.active_), Rbuf_.swap(t.Rbuf_), Abuf_.swap(t.Abuf_);
@@ -511,6 +563,9 @@ class ShapeMatching {
     pinned_.swap(t.pinned_), pin_target_.swap(t.pin_target_);
     asleep_.swap(t.asleep_), still_.swap(t.still_);
     plane_n_.swap(t.plane_n_), plane_d_.swap(t.plane_d_);
+    lattice_ = detail::LatticeSums<Scalar, Dim>();
+    x0c_.resize(0, Dim);
+    c0c_.clear();
     gravity_ = t.gravity_;
     scale_ = t.scale_;
     initialized_ = t.initialized_;
@@ -571,27 +626,62 @@ class ShapeMatching {
   void fit_clusters(const PointMatrix& y, int n_active, double dt) {
     const bool quad = opt_.mode == ShapeMatchingMode::Quadratic;
     const bool all = n_active == num_clusters();
-    detail::parallel_for(n_active, threads_, [&](int a) {
-      const int c = all ? a : active_[a];
-      Vec cm = Vec::Zero();
-      for (int j = offset_[c]; j < offset_[c + 1]; ++j) cm += w_[member_[j]] * y.row(member_[j]).transpose();
-      cm /= W_[c];
-      cm_[c] = cm;
-      if (quad) {
-        QMat A2 = QMat::Zero();
-        for (int j = offset_[c]; j < offset_[c + 1]; ++j)
-          A2.noalias() += (w_[member_[j]] * (y.row(member_[j]).transpose() - cm)) * qq_[j].transpose();
-        GQ_[c] = A2;  // Apq~ for now, the goal matrix below
-        Apq_[c] = A2.template leftCols<Dim>();
-      } else {
-        Mat A = Mat::Zero();
-        for (int j = offset_[c]; j < offset_[c + 1]; ++j)
-          A.noalias() += (w_[member_[j]] * (y.row(member_[j]).transpose() - cm)) * q_[j].transpose();
+    // sum_i w_i (y_i - cm) q_i^T = sum_i w_i y_i q_i^T since sum_i w_i q_i = 0:
+    // one pass gives both the centroid and Apq.
+    if (all && !quad && lattice_.enabled()) {
+      // With u_i = y_i - x0_i - T (T: mean displacement) and centred rest
+      // positions: Apq_c = sum w u x0c^T - (sum w u) c0c^T + Aqq_c.
+      constexpr int ch = Dim + Dim * Dim;
+      Scalar* in = lattice_.input(ch);
+      const Vec T = (y.colwise().mean() - x0_.colwise().mean()).transpose();
+      detail::parallel_for(n_, threads_, [&](int i) {
+        Scalar* p = in + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * ch;
+        const Vec wu = w_[i] * (y.row(i) - x0_.row(i) - T.transpose()).transpose();
+        for (int r = 0; r < Dim; ++r) {
+          p[r] = wu(r);
+          for (int k = 0; k < Dim; ++k) p[Dim + r * Dim + k] = wu(r) * x0c_(i, k);
+        }
+      });
+      const Scalar* S = lattice_.sum(ch);
+      detail::parallel_for(n_active, threads_, [&](int c) {
+        const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(c)) * ch;
+        const Vec s1 = Eigen::Map<const Vec>(p);
+        const Mat s2 = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p + Dim);
+        cm_[c] = s1 / W_[c] + c0_[c] + T;
+        const Mat A = s2 - s1 * c0c_[c].transpose() + Aqq_[c];
         Apq_[c] = opt_.plasticity ? Mat(A * Sp_[c].transpose()) : A;
-      }
-      Abuf_[a] = Apq_[c];
-      Rbuf_[a] = R_[c];
-    });
+        Abuf_[c] = Apq_[c];
+        Rbuf_[c] = R_[c];
+      });
+    } else {
+      detail::parallel_for(n_active, threads_, [&](int a) {
+        const int c = all ? a : active_[a];
+        // relative to the first member: small values, less rounding
+        const Vec ref = y.row(member_[offset_[c]]).transpose();
+        Vec cm = Vec::Zero();
+        if (quad) {
+          QMat A2 = QMat::Zero();
+          for (int j = offset_[c]; j < offset_[c + 1]; ++j) {
+            const Vec wy = w_[member_[j]] * (y.row(member_[j]).transpose() - ref);
+            cm += wy;
+            A2.noalias() += wy * qq_[j].transpose();
+          }
+          GQ_[c] = A2;  // Apq~ for now, the goal matrix below
+          Apq_[c] = A2.template leftCols<Dim>();
+        } else {
+          Mat A = Mat::Zero();
+          for (int j = offset_[c]; j < offset_[c + 1]; ++j) {
+            const Vec wy = w_[member_[j]] * (y.row(member_[j]).transpose() - ref);
+            cm += wy;
+            A.noalias() += wy * q_[j].transpose();
+          }
+          Apq_[c] = opt_.plasticity ? Mat(A * Sp_[c].transpose()) : A;
+        }
+        cm_[c] = ref + cm / W_[c];
+        Abuf_[a] = Apq_[c];
+        Rbuf_[a] = R_[c];
+      });
+    }
     detail::parallel_chunks(n_active, threads_, [&](int b, int e) {
       closest_rotations_warm<Scalar, Dim>(Abuf_.data() + b, Rbuf_.data() + b, static_cast<std::size_t>(e - b));
     });
@@ -644,6 +734,27 @@ class ShapeMatching {
   static Mat linear_goal(Mat A, const Mat& R) {
     if (!detail::normalize_volume(A)) return R;  // inverted or flat: rigid
     return A;
+  }
+
+  /// Region sums over the lattice of coef_c G_c (Dim x Dim), coef_c (cm_c -
+  /// G_c c0_c) (or -coef_c G_c c0_c without cm) and coef_c (when `with_coef`):
+  /// sum_c coef_c g_ic = SG x0_i + St for every particle at once.
+  const Scalar* lattice_goal_sums(bool with_cm, bool implicit, bool with_coef) {
+    const int ch = Dim * Dim + Dim + (with_coef ? 1 : 0);
+    Scalar* in = lattice_.input(ch);
+    const bool uniform = opt_.cluster_stiffness.empty();
+    detail::parallel_for(num_clusters(), threads_, [&](int c) {
+      Scalar* p = in + static_cast<std::ptrdiff_t>(lattice_.cell(c)) * ch;
+      const Scalar a = implicit || !uniform ? Scalar(cluster_k(c)) : Scalar(1);
+      const Mat G = a * G_[c];
+      const Vec t = (with_cm ? Vec(a * cm_[c]) : Vec::Zero()) - G * c0c_[c];
+      for (int r = 0; r < Dim; ++r) {
+        for (int k = 0; k < Dim; ++k) p[r * Dim + k] = G(r, k);
+        p[Dim * Dim + r] = t(r);
+      }
+      if (with_coef) p[Dim * Dim + Dim] = a;
+    });
+    return lattice_.sum(ch);
   }
 
   /// Goal of incidence j (particle member_[j] in cluster inc_cluster_[j]).
@@ -705,6 +816,20 @@ class ShapeMatching {
     const bool uniform = opt_.cluster_stiffness.empty();
     const Scalar alpha = static_cast<Scalar>(opt_.stiffness);
     bool non_finite = false;
+    if (lattice_.enabled() && !quad && !sleeping) {
+      const int ch = Dim * Dim + Dim + (uniform ? 0 : 1);
+      const Scalar* S = lattice_goal_sums(true, false, !uniform);
+      detail::parallel_for(n_, threads_, [&](int i) {
+        xn_.row(i) = xp_.row(i);
+        if (pinned_[i] || inv_count_[i] == Scalar(0)) return;
+        const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * ch;
+        const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
+        const Vec St = Eigen::Map<const Vec>(p + Dim * Dim);
+        const Scalar sa = uniform ? Scalar(1) / inv_count_[i] : p[Dim * Dim + Dim];
+        const Vec acc = SG * x0c_.row(i).transpose() + St - sa * y.row(i).transpose();
+        xn_.row(i) += ((uniform ? alpha : Scalar(1)) * inv_count_[i] * acc).transpose();
+      });
+    } else
     detail::parallel_for(n_, threads_, [&](int i) {
       xn_.row(i) = xp_.row(i);
       if (pinned_[i] || (sleeping && asleep_[i])) return;
@@ -882,6 +1007,19 @@ class ShapeMatching {
       ++it;
       fit_clusters(xn_, num_clusters(), dt);  // local step
       // global: A x = M x~ / dt^2 + sum_c k_c w_i G_c q_i
+      if (lattice_.enabled() && !quad) {
+        const Scalar* S = lattice_goal_sums(false, true, false);
+        detail::parallel_for(n_, threads_, [&](int i) {
+          if (pinned_[i]) {
+            for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d));
+            return;
+          }
+          const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * (Dim * Dim + Dim);
+          const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
+          const Vec b = w_[i] * (SG * x0c_.row(i).transpose() + Eigen::Map<const Vec>(p + Dim * Dim));
+          for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * double(xp_(i, d));
+        });
+      } else
       detail::parallel_for(n_, threads_, [&](int i) {
         if (pinned_[i]) {
           for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d));
@@ -960,7 +1098,7 @@ class ShapeMatching {
   std::vector<Scalar> W_;
   std::vector<Vec> c0_, q_;
   std::vector<QVec> qq_;
-  std::vector<Mat> Aqq_inv_;
+  std::vector<Mat> Aqq_inv_, Aqq_;
   std::vector<QQMat> Aqq_quad_inv_;
   std::vector<char> linear_ok_, quad_ok_;
   std::vector<Mat> R_, Sp_, Apq_, G_, Rbuf_, Abuf_;
@@ -977,6 +1115,10 @@ class ShapeMatching {
   std::vector<Scalar> plane_d_;
   Vec gravity_ = Vec::Zero();
   Scalar scale_ = 1;
+  detail::LatticeSums<Scalar, Dim> lattice_;
+  PointMatrix x0c_;         // lattice path: x0 - mean(x0)
+  std::vector<Vec> c0c_;    // lattice path: c0 - mean(x0)
+  Vec x0_mean_ = Vec::Zero();
   bool matrix_dirty_ = true, factor_dirty_ = true, analyzed_ = false;
   double factor_dt_ = -1;
   int npinned_ = 0;

@@ -1,0 +1,370 @@
+// Shape matching: explicit cost per particle, implicit scaling, accuracy vs
+// cost, stability map, energy vs dt, cantilever consistency. CSVs in --out;
+// charts by bench/plot_shape_matching.py.
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "deform/clusters.hpp"
+#include "deform/procrustes.hpp"
+#include "deform/shape_matching.hpp"
+
+using SM = deform::ShapeMatching<double, 3>;
+using deform::ShapeMatchingIntegrator;
+using deform::ShapeMatchingOptions;
+using Clusters = std::vector<std::vector<int>>;
+
+namespace {
+
+struct Body {
+  Eigen::MatrixXd X;
+  Clusters clusters;
+  double h;
+};
+
+Body lattice_body(int n_side_x, int n_side_y, int n_side_z, double h, int w, double lift = 0) {
+  Body b;
+  b.h = h;
+  b.X = deform::lattice_points<3>(Eigen::Vector3i(n_side_x, n_side_y, n_side_z), h);
+  b.X.col(1).array() += lift;
+  deform::lattice_clusters(b.X, h, w, b.clusters);
+  return b;
+}
+
+double alpha_for(double k, double dt) { return k * dt * dt / (1 + k * dt * dt); }
+
+void init(SM& s, const Body& b, const ShapeMatchingOptions& o) {
+  s.compute(b.X, Eigen::VectorXd::Ones(b.X.rows()), b.clusters, o);
+  if (!s.info().ok()) {
+    std::fprintf(stderr, "compute failed: %s\n", s.info().to_string().c_str());
+    std::exit(1);
+  }
+}
+
+Eigen::MatrixXd spin_velocities(const Eigen::MatrixXd& X, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N(0, 1);
+  const Eigen::Vector3d c = X.colwise().mean().transpose(), w(0.5, 3.0, -1.0);
+  Eigen::MatrixXd V(X.rows(), 3);
+  for (int i = 0; i < X.rows(); ++i)
+    V.row(i) = (w.cross(Eigen::Vector3d(X.row(i).transpose() - c)) + 0.3 * Eigen::Vector3d(N(rng), N(rng), N(rng))).transpose();
+  return V;
+}
+
+// ---------------------------------------------------------------------------
+void explicit_cost(const bench::Args& a) {
+  const int side = a.quick() ? 22 : 47;
+  bench::Csv csv(a.out + "/sm_explicit_cost.csv",
+                 "particles,half_width,cluster_size,us_per_particle_step,ratio_vs_w1,generic_us_per_particle_step,"
+                 "predict_ns_per_particle,procrustes_us_per_cluster");
+  std::printf("\n[explicit cost] %d^3 = %d particles, 1 thread\n", side, side * side * side);
+  double t_w1 = 0;
+  for (int w : a.quick() ? std::vector<int>{1, 2} : std::vector<int>{1, 2, 3}) {
+    Body b = lattice_body(side, side, side, 0.01, w);
+    ShapeMatchingOptions o;
+    o.threads = 1;
+    o.gravity = {{0, 0, 0}};
+    o.stiffness = 0.5;
+    SM s, g;  // s: lattice fast summation; g: generic cluster lists (same clusters)
+    s.compute_lattice(b.X, Eigen::VectorXd::Ones(b.X.rows()), b.h, w, o);
+    init(g, b, o);
+    const Eigen::MatrixXd V0 = spin_velocities(b.X, 1) * 0.1;
+    s.set_velocities(V0);
+    g.set_velocities(V0);
+    s.step(1e-3);
+    g.step(1e-3);
+    const int n = s.num_particles();
+    const double t = bench::median_time(a.quick() ? 3 : 7, [&] { s.step(1e-3); });
+    const double tg = bench::median_time(a.quick() ? 3 : 5, [&] { g.step(1e-3); });
+    // baselines in the same run: a bare predict pass and the rotations alone
+    Eigen::MatrixXd x = b.X, v = Eigen::MatrixXd::Ones(n, 3);
+    const double tp = bench::median_time(7, [&] {
+      x += 1e-3 * v;
+      bench::do_not_optimize(x);
+    });
+    std::vector<Eigen::Matrix3d> M(b.clusters.size()), R(b.clusters.size(), Eigen::Matrix3d::Identity());
+    for (size_t c = 0; c < M.size(); ++c) M[c] = s.rotation(static_cast<int>(c)) * 2.0 + 0.01 * Eigen::Matrix3d::Random();
+    const double tr = bench::median_time(5, [&] {
+      deform::closest_rotations_warm<double, 3>(M.data(), R.data(), M.size());
+      bench::do_not_optimize(R);
+    });
+    if (w == 1) t_w1 = t;
+    size_t sz = 0;
+    for (auto& c : b.clusters) sz = std::max(sz, c.size());
+    const double us = 1e6 * t / n;
+    std::printf("  w=%d (clusters up to %zu): fast summation %.3f us/particle/step (x%.2f vs w=1), generic %.3f "
+                "(x%.2f of fast); predict pass %.1f ns/particle; rotations alone %.3f us/cluster\n",
+                w, sz, us, t / t_w1, 1e6 * tg / n, tg / t, 1e9 * tp / n, 1e6 * tr / double(M.size()));
+    csv.row(n, w, sz, us, t / t_w1, 1e6 * tg / n, 1e9 * tp / n, 1e6 * tr / double(M.size()));
+  }
+}
+
+// ---------------------------------------------------------------------------
+void implicit_scaling(const bench::Args& a) {
+  // 1M (100^3) only in --full: the direct factor of a 125-neighbour 3D
+  // stencil grows like n^(4/3) in fill and may not fit in memory.
+  std::vector<int> sides = a.quick() ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 30};
+  if (a.full()) sides.push_back(40), sides.push_back(60), sides.push_back(100);
+  bench::Csv csv(a.out + "/sm_implicit_scaling.csv",
+                 "particles,prefactor_s,factor_nnz,us_per_iteration,iterations_to_tol,chebyshev_iterations_to_tol");
+  std::printf("\n[implicit scaling] k = 1e5, dt = 1/60, tol 1e-6, w = 1, 1 thread\n");
+  for (int side : sides) {
+    Body b = lattice_body(side, side, side, 0.02, 1);
+    ShapeMatchingOptions o;
+    o.integrator = ShapeMatchingIntegrator::Implicit;
+    o.stiffness = 1e5;
+    o.gravity = {{0, 0, 0}};
+    o.max_iterations = 1000;
+    o.tolerance = 1e-6;
+    o.threads = 1;
+    SM s;
+    s.compute_lattice(b.X, Eigen::VectorXd::Ones(b.X.rows()), b.h, 1, o);
+    const auto t0 = bench::Clock::now();
+    s.prefactor(1.0 / 60);
+    const double tf = bench::seconds_since(t0);
+    const Eigen::MatrixXd V = spin_velocities(b.X, 2);
+    int iters[2] = {0, 0};
+    double t_it = 0;
+    for (int acc = 0; acc < 2; ++acc) {
+      o.acceleration = acc ? deform::ShapeMatchingAcceleration::Chebyshev : deform::ShapeMatchingAcceleration::None;
+      s.set_options(o);
+      s.set_positions(b.X);
+      s.set_velocities(V);
+      const auto t1 = bench::Clock::now();
+      const auto r = s.step(1.0 / 60);
+      const double t = bench::seconds_since(t1);
+      iters[acc] = r.converged ? r.iterations : -r.iterations;
+      if (!acc) t_it = t / r.iterations;
+    }
+    std::printf("  %7d particles: prefactor %.3f s (L nnz %.3g); %.3f ms/iteration; %d iterations to tol"
+                " (Chebyshev %d)\n",
+                s.num_particles(), tf, s.factor_nonzeros(), 1e3 * t_it, iters[0], iters[1]);
+    csv.row(s.num_particles(), tf, s.factor_nonzeros(), 1e6 * t_it, iters[0], iters[1]);
+  }
+}
+
+// ---------------------------------------------------------------------------
+void accuracy_vs_cost(const bench::Args& a) {
+  const int side = a.quick() ? 10 : 16;
+  const double dt = 1.0 / 30, k = 1e5;
+  Body b = lattice_body(side, side, side, 0.02, 1);
+  const Eigen::MatrixXd V = spin_velocities(b.X, 3);
+  Eigen::MatrixXd P = b.X;
+  P.col(0) *= 1.15;  // stretched and spinning: a hard step
+  bench::Csv csv(a.out + "/sm_accuracy_cost.csv", "method,iterations,ms_per_step,error");
+  std::printf("\n[accuracy vs cost] %d particles, dt = 1/30, k = 1e5; error = max |x - x_ref| / diagonal\n",
+              side * side * side);
+  ShapeMatchingOptions o;
+  o.integrator = ShapeMatchingIntegrator::Implicit;
+  o.stiffness = k;
+  o.gravity = {{0, 0, 0}};
+  o.threads = 1;
+  o.tolerance = 0;
+  SM s;
+  init(s, b, o);
+  s.prefactor(dt);
+  auto run = [&](const ShapeMatchingOptions& opt, Eigen::MatrixXd& out) {
+    s.set_options(opt);
+    s.set_positions(P);
+    s.set_velocities(V);
+    const auto t0 = bench::Clock::now();
+    s.step(dt);
+    const double t = bench::seconds_since(t0);
+    out = s.positions();
+    return t;
+  };
+  Eigen::MatrixXd ref, x;
+  o.max_iterations = 3000;
+  o.acceleration = deform::ShapeMatchingAcceleration::Chebyshev;
+  run(o, ref);
+  const double diag = std::sqrt(3.0) * 0.02 * (side - 1);
+  auto err = [&](const Eigen::MatrixXd& y) { return (y - ref).rowwise().norm().maxCoeff() / diag; };
+  for (int acc = 0; acc < 2; ++acc)
+    for (int it : {1, 2, 4, 8, 16, 32, 64, 128}) {
+      o.acceleration = acc ? deform::ShapeMatchingAcceleration::Chebyshev : deform::ShapeMatchingAcceleration::None;
+      o.max_iterations = it;
+      std::vector<double> ts;
+      for (int r = 0; r < 3; ++r) ts.push_back(run(o, x));
+      const char* name = acc ? "implicit_chebyshev" : "implicit";
+      std::printf("  %-19s k=%3d: %.3f ms/step, error %.2e\n", name, it, 1e3 * bench::median(ts), err(x));
+      csv.row(name, it, 1e3 * bench::median(ts), err(x));
+    }
+  ShapeMatchingOptions e;
+  e.stiffness = alpha_for(k, dt);
+  e.gravity = o.gravity;
+  e.threads = 1;
+  SM se;
+  init(se, b, e);
+  for (auto goals : {deform::ExplicitGoals::Current, deform::ExplicitGoals::Predicted}) {
+    e.explicit_goals = goals;
+    se.set_options(e);
+    std::vector<double> ts;
+    for (int r = 0; r < 3; ++r) {
+      se.set_positions(P);
+      se.set_velocities(V);
+      const auto t0 = bench::Clock::now();
+      se.step(dt);
+      ts.push_back(bench::seconds_since(t0));
+    }
+    const char* name = goals == deform::ExplicitGoals::Current ? "explicit_current" : "explicit_predicted";
+    std::printf("  %-19s      : %.3f ms/step, error %.2e (alpha = %.3f)\n", name, 1e3 * bench::median(ts),
+                err(se.positions()), e.stiffness);
+    csv.row(name, 1, 1e3 * bench::median(ts), err(se.positions()));
+  }
+}
+
+// ---------------------------------------------------------------------------
+struct DropOutcome {
+  bool blew_up = false;
+  double penetration = 0, vmax = 0, height_ratio = 0;
+  int steps = 0;
+};
+
+DropOutcome drop(const Body& b, const ShapeMatchingOptions& o, double dt, int steps) {
+  SM s;
+  init(s, b, o);
+  DropOutcome out;
+  const double diag0 = (b.X.colwise().maxCoeff() - b.X.colwise().minCoeff()).norm();
+  const double h0 = b.X.col(1).maxCoeff() - b.X.col(1).minCoeff();
+  for (int t = 0; t < steps; ++t) {
+    const auto r = s.step(dt);
+    out.steps = t + 1;
+    const auto& X = s.positions();
+    if (!r.status.ok() || !X.allFinite() || (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm() > 10 * diag0) {
+      out.blew_up = true;
+      return out;
+    }
+    out.penetration = std::max(out.penetration, -X.col(1).minCoeff());
+  }
+  out.vmax = s.velocities().rowwise().norm().maxCoeff();
+  out.height_ratio = (s.positions().col(1).maxCoeff() - s.positions().col(1).minCoeff()) / h0;
+  return out;
+}
+
+void stability_map(const bench::Args& a) {
+  const int steps = a.quick() ? 1000 : 10000;
+  Body b = lattice_body(6, 6, 6, 0.1, 1, 1.0);
+  bench::Csv csv(a.out + "/sm_stability.csv",
+                 "integrator,dt,stiffness,blew_up,steps_run,max_penetration,final_vmax,height_ratio");
+  std::printf("\n[stability map] 216-particle box dropped from 1 m, %d steps; ground, friction 0.5, damping 1/s\n",
+              steps);
+  const std::vector<double> dts{1.0 / 240, 1.0 / 120, 1.0 / 60, 1.0 / 30, 1.0 / 20, 1.0 / 10};
+  int fails[2] = {0, 0}, runs[2] = {0, 0};
+  for (int impl = 0; impl < 2; ++impl) {
+    const std::vector<double> ks = impl ? std::vector<double>{1e2, 1e3, 1e4, 1e5, 1e6, 1e8}
+                                        : std::vector<double>{0.1, 0.25, 0.5, 0.75, 0.9, 1.0};
+    for (double k : ks)
+      for (double dt : dts) {
+        ShapeMatchingOptions o;
+        o.integrator = impl ? ShapeMatchingIntegrator::Implicit : ShapeMatchingIntegrator::Explicit;
+        o.stiffness = k;
+        o.ground = true;
+        o.friction = 0.5;
+        o.damping = 1;
+        o.max_iterations = 10;
+        o.threads = 1;
+        const DropOutcome d = drop(b, o, dt, steps);
+        ++runs[impl];
+        fails[impl] += d.blew_up;
+        const char* name = impl ? "implicit" : "explicit";
+        csv.row(name, dt, k, d.blew_up ? 1 : 0, d.steps, d.penetration, d.vmax, d.height_ratio);
+        if (d.blew_up || d.height_ratio < 0.5 || d.height_ratio > 1.5)
+          std::printf("  %s k=%g dt=1/%.0f: %s after %d steps (height ratio %.2f)\n", name, k, 1 / dt,
+                      d.blew_up ? "BLEW UP" : "collapsed/expanded", d.steps, d.height_ratio);
+      }
+  }
+  std::printf("  blow-ups: explicit %d of %d, implicit %d of %d\n", fails[0], runs[0], fails[1], runs[1]);
+}
+
+// ---------------------------------------------------------------------------
+void energy_vs_dt(const bench::Args& a) {
+  const double k = 1e3;
+  Body b = lattice_body(5, 5, 5, 0.1, 1);
+  Eigen::MatrixXd P = b.X;
+  P.col(0) *= 1.2;
+  bench::Csv csv(a.out + "/sm_energy.csv", "integrator,dt,energy_kept");
+  std::printf("\n[energy after 1 s free oscillation] k = %g, explicit alpha = k dt^2 / (1 + k dt^2)\n", k);
+  for (double inv : {960.0, 480.0, 240.0, 120.0, 60.0, 30.0, 20.0, 10.0}) {
+    const double dt = 1.0 / inv;
+    std::printf("  dt=1/%-4.0f", inv);
+    for (int kind = 0; kind < 3; ++kind) {
+      ShapeMatchingOptions o;
+      o.gravity = {{0, 0, 0}};
+      o.threads = 1;
+      o.integrator = kind == 2 ? ShapeMatchingIntegrator::Implicit : ShapeMatchingIntegrator::Explicit;
+      o.stiffness = kind == 2 ? k : alpha_for(k, dt);
+      o.explicit_goals = kind == 1 ? deform::ExplicitGoals::Predicted : deform::ExplicitGoals::Current;
+      o.max_iterations = 200;
+      o.tolerance = 1e-10;
+      SM s;
+      init(s, b, o);
+      s.set_positions(P);
+      const double e0 = s.kinetic_energy() + s.elastic_energy(k);
+      for (int t = 0; t < static_cast<int>(std::lround(inv)); ++t) s.step(dt);
+      const double kept = (s.kinetic_energy() + s.elastic_energy(k)) / e0;
+      const char* name = kind == 0 ? "explicit_current" : kind == 1 ? "explicit_predicted" : "implicit";
+      std::printf("  %s %.3f", name, kept);
+      csv.row(name, dt, kept);
+    }
+    std::printf("\n");
+  }
+}
+
+// ---------------------------------------------------------------------------
+void cantilever(const bench::Args& a) {
+  const double h = 0.1, k = 1e5;
+  Body b = lattice_body(10, 2, 2, h, 1);
+  const int n = static_cast<int>(b.X.rows());
+  bench::Csv csv(a.out + "/sm_cantilever.csv", "integrator,dt,iterations,sag,rel_diff");
+  std::printf("\n[cantilever sag after 4 s] 10x2x2 particles, k = %g, one end pinned, damping 5/s\n", k);
+  auto sag = [&](bool impl, double dt, int iters) {
+    ShapeMatchingOptions o;
+    o.integrator = impl ? ShapeMatchingIntegrator::Implicit : ShapeMatchingIntegrator::Explicit;
+    o.stiffness = impl ? k : alpha_for(k, dt);
+    o.damping = 5;
+    o.max_iterations = iters;
+    o.tolerance = 1e-10;
+    o.threads = 1;
+    SM s;
+    init(s, b, o);
+    for (int i = 0; i < n; ++i)
+      if (b.X(i, 0) < 0.5 * h) s.pin(i);
+    for (int t = 0; t < static_cast<int>(4.0 / dt); ++t) s.step(dt);
+    double tip = 0;
+    for (int i = 0; i < n; ++i)
+      if (b.X(i, 0) > 8.5 * h) tip = std::min(tip, s.positions()(i, 1) - b.X(i, 1));
+    return tip;
+  };
+  const double ref = sag(true, 1.0 / 240, 200);
+  double worst[2] = {0, 0};
+  for (int impl = 1; impl >= 0; --impl)
+    for (double inv : {30.0, 60.0, 120.0, 240.0})
+      for (int it : impl ? std::vector<int>{5, 20, 200} : std::vector<int>{1}) {
+        const double s = sag(impl, 1.0 / inv, it);
+        const double rel = std::abs(s - ref) / std::abs(ref);
+        worst[impl] = std::max(worst[impl], rel);
+        csv.row(impl ? "implicit" : "explicit", 1.0 / inv, it, s, rel);
+        std::printf("  %s dt=1/%.0f iterations=%d: sag %.4f m (%.1f%% from reference)\n", impl ? "implicit" : "explicit",
+                    inv, it, s, 100 * rel);
+      }
+  std::printf("  largest difference: implicit %.1f%%, explicit %.1f%%\n", 100 * worst[1], 100 * worst[0]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bench::Args a = bench::parse_args(argc, argv);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress visible when redirected
+  std::printf("machine: %s\n", bench::machine_description().c_str());
+  explicit_cost(a);
+  implicit_scaling(a);
+  accuracy_vs_cost(a);
+  energy_vs_dt(a);
+  cantilever(a);
+  stability_map(a);
+  return 0;
+}

@@ -1,0 +1,112 @@
+// Fast summation over lattice regions (Rivers & James 2007, "FastLSM",
+// Sec. 4.1): with one particle per lattice cell and one cubic region of
+// half-width w per occupied cell, every per-region sum of a per-particle
+// quantity is a box filter, computed separably (one sliding window per axis),
+// so the cost per particle does not grow with w.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+namespace deform::detail {
+
+template <class Scalar, int Dim>
+class LatticeSums {
+ public:
+  static constexpr int kMaxChannels = Dim * Dim + Dim + 1;
+
+  /// cells: #P by Dim non-negative integer cell coordinates, one particle per
+  /// cell. Returns false (and stays disabled) when two particles share a cell
+  /// or the bounding grid is too sparse for dense sums to pay.
+  bool build(const std::vector<std::array<int, 3>>& cells, int half_width) {
+    enabled_ = false;
+    w_ = half_width;
+    dims_ = {{1, 1, 1}};
+    for (const auto& c : cells)
+      for (int d = 0; d < Dim; ++d) dims_[d] = std::max(dims_[d], c[d] + 1);
+    const std::int64_t total = std::int64_t(dims_[0]) * dims_[1] * dims_[2];
+    if (total > 8 * std::int64_t(cells.size()) + 4096 || total > (std::int64_t(1) << 30)) return false;
+    cells_ = static_cast<int>(total);
+    cell_.resize(cells.size());
+    std::vector<char> used(static_cast<size_t>(cells_), 0);
+    for (size_t i = 0; i < cells.size(); ++i) {
+      const int id = cells[i][0] + dims_[0] * (cells[i][1] + dims_[1] * cells[i][2]);
+      if (used[static_cast<size_t>(id)]) return false;
+      used[static_cast<size_t>(id)] = 1;
+      cell_[i] = id;
+    }
+    a_.assign(static_cast<size_t>(cells_) * kMaxChannels, Scalar(0));
+    b_.assign(a_.size(), Scalar(0));
+    enabled_ = true;
+    return true;
+  }
+
+  bool enabled() const noexcept { return enabled_; }
+  int cell(int i) const noexcept { return cell_[static_cast<size_t>(i)]; }
+
+  /// Zeroed input grid with `channels` values per cell; fill the occupied
+  /// cells, then call sum(channels), which returns the region sums per cell.
+  Scalar* input(int channels) {
+    std::memset(a_.data(), 0, sizeof(Scalar) * static_cast<size_t>(cells_) * channels);
+    return a_.data();
+  }
+
+  const Scalar* sum(int channels) {
+    Scalar* src = a_.data();
+    Scalar* dst = b_.data();
+    for (int axis = 0; axis < Dim; ++axis) {
+      pass(src, dst, axis, channels);
+      std::swap(src, dst);
+    }
+    return src;
+  }
+
+ private:
+  // out[i] = sum of in[k] for |k - i| <= w along `axis` (clipped at the grid).
+  void pass(const Scalar* in, Scalar* out, int axis, int ch) const {
+    switch (ch) {  // compile-time channel counts vectorize the inner loops
+      case Dim * Dim + Dim: return pass_n<Dim * Dim + Dim>(in, out, axis);
+      case Dim * Dim + Dim + 1: return pass_n<Dim * Dim + Dim + 1>(in, out, axis);
+      default: return;
+    }
+  }
+  template <int CH>
+  void pass_n(const Scalar* in, Scalar* out, int axis) const {
+    const int L = dims_[axis];
+    const std::int64_t stride = (axis == 0 ? 1 : axis == 1 ? dims_[0] : std::int64_t(dims_[0]) * dims_[1]) * CH;
+    const int o1 = axis == 0 ? 1 : 0, o2 = axis == 2 ? 1 : 2;
+    const std::int64_t s1 = o1 == 0 ? 1 : dims_[0];
+    const std::int64_t s2 = o2 == 1 ? dims_[0] : std::int64_t(dims_[0]) * dims_[1];
+    const int n1 = dims_[o1], n2 = Dim == 2 && o2 == 2 ? 1 : dims_[o2];
+    for (int b = 0; b < n2; ++b)
+      for (int a = 0; a < n1; ++a) {
+        const std::int64_t base = (a * s1 + b * s2) * CH;
+        const Scalar* src = in + base;
+        Scalar* dst = out + base;
+        Scalar acc[CH];
+        for (int c = 0; c < CH; ++c) acc[c] = 0;
+        for (int k = 0; k <= std::min(w_, L - 1); ++k)
+          for (int c = 0; c < CH; ++c) acc[c] += src[k * stride + c];
+        for (int i = 0; i < L; ++i) {
+          for (int c = 0; c < CH; ++c) dst[i * stride + c] = acc[c];
+          if (i + w_ + 1 < L)
+            for (int c = 0; c < CH; ++c) acc[c] += src[(i + w_ + 1) * stride + c];
+          if (i - w_ >= 0)
+            for (int c = 0; c < CH; ++c) acc[c] -= src[(i - w_) * stride + c];
+        }
+      }
+  }
+
+  bool enabled_ = false;
+  int w_ = 0, cells_ = 0;
+  std::array<int, 3> dims_{{1, 1, 1}};
+  std::vector<int> cell_;
+  std::vector<Scalar> a_, b_;
+};
+
+}  // namespace deform::detail
