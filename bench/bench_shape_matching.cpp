@@ -89,7 +89,7 @@ void explicit_cost(const bench::Args& a) {
     std::vector<Eigen::Matrix3d> M(b.clusters.size()), R(b.clusters.size(), Eigen::Matrix3d::Identity());
     for (size_t c = 0; c < M.size(); ++c) M[c] = s.rotation(static_cast<int>(c)) * 2.0 + 0.01 * Eigen::Matrix3d::Random();
     const double tr = bench::median_time(5, [&] {
-      deform::closest_rotations_warm<double, 3>(M.data(), R.data(), M.size());
+      deform::closest_rotations<double, 3>(M.data(), R.data(), M.size());  // what the explicit step calls
       bench::do_not_optimize(R);
     });
     if (w == 1) t_w1 = t;

@@ -682,8 +682,13 @@ class ShapeMatching {
         Rbuf_[a] = R_[c];
       });
     }
+    // Explicit: the certified batch method, whose exact optimum (Apq R^T
+    // symmetric) is what makes the goals torque-free (angular momentum to
+    // rounding). Implicit: warm-started from the last iteration/step.
+    const bool warm = opt_.integrator == ShapeMatchingIntegrator::Implicit;
     detail::parallel_chunks(n_active, threads_, [&](int b, int e) {
-      closest_rotations_warm<Scalar, Dim>(Abuf_.data() + b, Rbuf_.data() + b, static_cast<std::size_t>(e - b));
+      if (warm) closest_rotations_warm<Scalar, Dim>(Abuf_.data() + b, Rbuf_.data() + b, static_cast<std::size_t>(e - b));
+      else closest_rotations<Scalar, Dim>(Abuf_.data() + b, Rbuf_.data() + b, static_cast<std::size_t>(e - b));
     });
     const Scalar beta = static_cast<Scalar>(opt_.beta);
     detail::parallel_for(n_active, threads_, [&](int a) {
