@@ -62,7 +62,8 @@ double time_ns(const Mats<Scalar, Dim>& M, Mats<Scalar, Dim>& R, int repeats, Bo
 struct Bench {
   bench::Csv& csv;
   int count, repeats;
-  double ns_jacobi_gauss = 0, ns_fast_gauss = 0, ns_batch_float = 0, ns_warm = 0, ns_2d = 0, ns_2d_jacobi = 0;
+  double ns_jacobi_gauss = 0, ns_fast_gauss = 0, ns_batch_float = 0, ns_warm = 0, ns_warm_batch = 0;
+  double ns_2d = 0, ns_2d_jacobi = 0;
   long double warm_err_rad = 0, batch_float_err = 0;
 
   template <class Scalar, int Dim>
@@ -157,6 +158,16 @@ struct Bench {
       r = accuracy<Scalar, Dim>(M, R, bar);
       r.ns = ns;
       write<Scalar, Dim>("Warm", c, r);
+      // batch warm start (SIMD when compiled for it); the timing includes copying R_prev in
+      Row wb;
+      wb.ns = time_ns<Scalar, Dim>(M, R, repeats, [&Rp](const Mats<Scalar, Dim>& in, Mats<Scalar, Dim>& out) {
+        out = Rp;
+        deform::closest_rotations_warm<Scalar, Dim>(in.data(), out.data(), in.size());
+      });
+      const double nsb = wb.ns;
+      wb = accuracy<Scalar, Dim>(M, R, bar);
+      wb.ns = nsb;
+      write<Scalar, Dim>("WarmBatch", c, wb);
       // Mueller from the same start (approximate; 20 iterations)
       Row q;
       q.ns = time_ns<Scalar, Dim>(M, R, repeats, [&Rp](const Mats<Scalar, Dim>& in, Mats<Scalar, Dim>& out) {
@@ -168,6 +179,7 @@ struct Bench {
       write<Scalar, Dim>("MuellerWarm", c, q);
       if (gauss && std::is_same<Scalar, double>::value) {
         ns_warm = ns;
+        ns_warm_batch = nsb;
         for (std::size_t i = 0; i < M.size(); ++i) {
           const auto W = deform::closest_rotation_warm<Scalar, Dim>(M[i], Rp[i]);
           const Eigen::Matrix<long double, 3, 3> D =
@@ -207,8 +219,8 @@ int main(int argc, char** argv) {
               b.ns_jacobi_gauss, b.ns_fast_gauss, b.ns_jacobi_gauss / b.ns_fast_gauss);
   std::printf("float 3x3 Gaussian, batch, one thread: %.2f ns per rotation, worst error %.2Le\n", b.ns_batch_float,
               b.batch_float_err);
-  std::printf("double 3x3 warm start from 0.05 rad: %.1f ns, worst angle error %.2Le rad\n", b.ns_warm,
-              b.warm_err_rad);
+  std::printf("double 3x3 warm start from 0.05 rad: %.1f ns (batch %.1f ns), worst angle error %.2Le rad\n",
+              b.ns_warm, b.ns_warm_batch, b.warm_err_rad);
   std::printf("double 2x2 Gaussian: Fast %.2f ns, JacobiSvd %.1f ns\n", b.ns_2d, b.ns_2d_jacobi);
   std::printf("wrote %s\n", path.c_str());
   return 0;

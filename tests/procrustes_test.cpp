@@ -158,3 +158,32 @@ TEST_CASE("closest rotation: Mueller warm start converges near the optimum", "[p
         M[i], deform::closest_rotation<double, 3>(M[i], RotationMethod::JacobiSvd), 20);
   check_bar<double, 3>(M, R, "Mueller from the optimum", 1e-12L);
 }
+
+TEST_CASE("closest rotation: the warm start is certified from 0.05 rad on Gaussian input", "[procrustes]") {
+  // the Kato-Temple certificate must not send common warm input to the cold path
+  const auto M = inputs<double, 3>(RotationInput::Gaussian, 500);
+  deform::detail::RotationInputGenerator<double, 3> gen(11);
+  int cold = 0;
+  for (const auto& m : M) {
+    const Eigen::Matrix3d R0 = deform::closest_rotation<double, 3>(m, RotationMethod::JacobiSvd);
+    Eigen::Matrix<long double, 3, 1> axis(gen.normal(), gen.normal(), gen.normal());
+    const Eigen::Matrix3d Rp =
+        R0 * Eigen::AngleAxis<long double>(0.05L, axis.normalized()).toRotationMatrix().cast<double>();
+    Eigen::Matrix3d R;
+    cold += !deform::detail::rotation_warm3(m, Rp, R, 1e-14);
+  }
+  CHECK(cold <= 10);
+}
+
+TEST_CASE("closest rotation: warm start rejects a non-orthonormal R_prev", "[procrustes]") {
+  const auto M = inputs<double, 3>(RotationInput::NearRotation, 50);
+  for (const auto& m : M) {
+    Eigen::Matrix3d R0 = deform::closest_rotation<double, 3>(m, RotationMethod::JacobiSvd), R;
+    CHECK(deform::detail::rotation_warm3(m, R0, R, 1e-14));
+    R0(1, 2) += 1e-10;
+    CHECK(!deform::detail::rotation_warm3(m, R0, R, 1e-14));
+    Mats<double, 3> one{m}, out{R0};
+    deform::closest_rotations_warm<double, 3>(one.data(), out.data(), 1);  // cold, still at the bar
+    check_bar<double, 3>(one, out, "warm from a non-orthonormal R_prev");
+  }
+}

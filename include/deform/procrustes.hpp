@@ -154,31 +154,35 @@ void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<S
 }
 
 /// Warm-started form for callers holding last step's rotation R_prev (ARAP
-/// local steps, shape matching): Newton on SO(3) from R_prev (3D; 2D is the
-/// closed form anyway). Safeguard: R_prev orthonormal (1e-14 double, 1e-6
-/// float), each step with a safely positive definite Hessian, convergence
-/// within 4 steps; else the cold Fast method runs, so the result is never
-/// worse than cold. Same bar as Fast.
+/// local steps, shape matching): with S = R_prev^T M, one 3x3 solve and one
+/// Newton step on Horn's eigen-equation in the coordinates q = (1, v)
+/// (detail::warm_kernel; 2D is the closed form anyway). Safeguard: R_prev
+/// orthonormal (1e-14 double, 1e-6 float) and a Kato-Temple certificate that
+/// bounds the suboptimality by 1e-15 |M|_F; else the cold Fast method runs,
+/// so the result is never worse than cold. Same bar as Fast.
 template <class Scalar, int Dim>
 Eigen::Matrix<Scalar, Dim, Dim> closest_rotation_warm(const Eigen::Matrix<Scalar, Dim, Dim>& M,
                                                       const Eigen::Matrix<Scalar, Dim, Dim>& R_prev) {
+  static_assert(std::is_floating_point<Scalar>::value, "closest_rotation_warm: Scalar must be float or double");
   if constexpr (Dim == 3) {
-    // R_prev must be orthonormal to the Scalar's rounding, else cold
-    const double orth_tol = std::is_same<Scalar, double>::value ? 1e-14 : 1e-6;
-    detail::Mat3d R;
-    if (detail::rotation_warm3(M.template cast<double>(), R_prev.template cast<double>(), R, orth_tol))
-      return R.template cast<Scalar>();
+    return detail::rotation_warm_or_cold3<Scalar>(M, R_prev);
   } else {
     (void)R_prev;
+    return closest_rotation<Scalar, Dim>(M, RotationMethod::Fast);
   }
-  return closest_rotation<Scalar, Dim>(M, RotationMethod::Fast);
 }
 
-/// Batch warm start: R_inout holds last step's rotations on entry (n of them).
+/// Batch warm start: R_inout holds last step's rotations on entry (n of them;
+/// M and R_inout may be the same array). 3D with AVX2/AVX-512: the warm kernel on
+/// SIMD lanes (as closest_rotations), each element certified or redone cold.
 template <class Scalar, int Dim>
 void closest_rotations_warm(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R_inout,
                             std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) R_inout[i] = closest_rotation_warm<Scalar, Dim>(M[i], R_inout[i]);
+  if constexpr (Dim == 3) {
+    detail::closest_rotations_warm3<Scalar>(M, R_inout, n);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) R_inout[i] = closest_rotation_warm<Scalar, Dim>(M[i], R_inout[i]);
+  }
 }
 
 /// Mueller et al. 2016's iteration warm-started from R_prev, `max_iter` steps

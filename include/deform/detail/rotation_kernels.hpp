@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "deform/detail/rotation_quat.hpp"
 
@@ -277,60 +278,38 @@ inline Mat3d rotation_mueller(const Mat3d& M, Eigen::Vector4d q, int max_iter, i
   return R;
 }
 
-/// Warm start from R_prev. With S = R_prev^T M and Horn's K = K(S) (so that
-/// tr((R_prev R(q))^T M) = q^T K q), write the top eigenvector as q = (1, v):
-/// K q = mu q splits into (mu I - K_vv) v = k_0 and mu = k_00 + k_0 . v, with
-/// K_vv = 2 sym(S) - tr(S) I, k_0 = axial(S - S^T), k_00 = tr S. Iterate from
-/// mu = k_00: one 3x3 solve per step (adjugate, one division); the error
-/// contracts by ~ |k_0| |v| |B^-1| ~ |v|^2 per step (about 6e-4 from 0.05 rad).
-/// Certificate: B = mu I - K_vv positive definite (Sylvester, with a margin)
-/// plus the eigen-equation make mu the largest eigenvalue of K, i.e. the global
-/// optimum (the Schur complement of K - mu I is then 0 and K - mu I <= 0).
+/// Certificate tolerance of the warm start: relative suboptimality bound
+/// (Kato-Temple, see warm_kernel) <= this times |M|_F.
+constexpr double kWarmSubTol = 1e-15;
+
+/// Warm start from R_prev (warm_kernel: one solve, one Newton step, certified).
 /// Returns false (the caller runs the cold method) when R_prev is not
-/// orthonormal within `orth_tol`, M is zero or not finite, B is not safely
-/// positive definite, or the predicted error stays above 1e-7 after 4 steps.
-inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, double orth_tol, int* iterations = nullptr) {
-  const double mx = M.cwiseAbs().maxCoeff();
-  if (!(mx > 0) || !(mx <= std::numeric_limits<double>::max())) return false;
-  const Mat3d G = R_prev.transpose() * R_prev - Mat3d::Identity();
-  if (!(G.cwiseAbs().maxCoeff() <= orth_tol)) return false;  // also rejects NaN
-  const Mat3d S = R_prev.transpose() * (M * pow2_inverse_scale(mx));
-  const double t = S.trace();
-  const double k1 = S(2, 1) - S(1, 2), k2 = S(0, 2) - S(2, 0), k3 = S(1, 0) - S(0, 1);
-  // B = mu I - K_vv = (mu + t) I - 2 sym(S): off-diagonal part fixed
-  const double o01 = -(S(0, 1) + S(1, 0)), o02 = -(S(0, 2) + S(2, 0)), o12 = -(S(1, 2) + S(2, 1));
-  // start: mu from the diagonal of B at mu = t (independent divisions)
-  double v1 = k1 / (2 * (t - S(0, 0))), v2 = k2 / (2 * (t - S(1, 1))), v3 = k3 / (2 * (t - S(2, 2)));
-  double mu = t + k1 * v1 + k2 * v2 + k3 * v3;
-  if (!(mu > 0) || !(mu < 4 * t)) mu = t, v1 = v2 = v3 = 0;  // diagonal estimate off: plain start
-  for (int it = 0; it < 4; ++it) {
-    const double d = mu + t;
-    const double b00 = d - 2 * S(0, 0), b11 = d - 2 * S(1, 1), b22 = d - 2 * S(2, 2);
-    const double A00 = b11 * b22 - o12 * o12, A01 = o02 * o12 - o01 * b22, A02 = o01 * o12 - o02 * b11;
-    const double A11 = b00 * b22 - o02 * o02, A12 = o01 * o02 - b00 * o12, A22 = b00 * b11 - o01 * o01;
-    const double det = b00 * A00 + o01 * A01 + o02 * A02;
-    const double fl = 1e-6 * d;
-    if (!(b00 > fl && A22 > fl * fl && det > fl * fl * fl)) return false;
-    const double inv = 1 / det;
-    const double n1 = (A00 * k1 + A01 * k2 + A02 * k3) * inv;
-    const double n2 = (A01 * k1 + A11 * k2 + A12 * k3) * inv;
-    const double n3 = (A02 * k1 + A12 * k2 + A22 * k3) * inv;
-    const double dv2 = (n1 - v1) * (n1 - v1) + (n2 - v2) * (n2 - v2) + (n3 - v3) * (n3 - v3);
-    v1 = n1, v2 = n2, v3 = n3;
-    mu = t + k1 * v1 + k2 * v2 + k3 * v3;
-    // predicted remaining error ~ |dv| |k0| |v| |B^-1|, |B^-1| <= |adj B|_F / det
-    const double adj2 = A00 * A00 + A11 * A11 + A22 * A22 + 2 * (A01 * A01 + A02 * A02 + A12 * A12);
-    const double rho2 = (k1 * k1 + k2 * k2 + k3 * k3) * (v1 * v1 + v2 * v2 + v3 * v3) * adj2 * inv * inv;
-    if (dv2 * rho2 <= 1e-14) {  // remaining error <= ~1e-7 rad: subopt ~1e-14
-      const double q[4] = {1, v1, v2, v3};
-      double r[9];
-      quaternion_to_matrix<double>(q, r);
-      R = R_prev * from_row_major(r);
-      if (iterations) *iterations = it + 1;
-      return true;
-    }
+/// orthonormal within `orth_tol`, M is zero or not finite, or the certificate
+/// fails (R_prev too far from the optimum, clustered eigenvalues of K).
+inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, double orth_tol) {
+  double r[9];  // R may alias M or R_prev
+  if (!warm_kernel<double>(M.data(), R_prev.data(), orth_tol, kWarmSubTol, r)) return false;
+  for (int k = 0; k < 9; ++k) R.data()[k] = r[k];
+  return true;
+}
+
+/// Orthonormality R_prev must have for the warm start: the Scalar's rounding.
+template <class Scalar>
+constexpr double warm_orth_tol() {
+  return std::is_same<Scalar, double>::value ? 1e-14 : 1e-6;
+}
+
+/// Warm start if certified, else the cold Fast method (Scalar in {float, double}).
+template <class Scalar>
+inline Eigen::Matrix<Scalar, 3, 3> rotation_warm_or_cold3(const Eigen::Matrix<Scalar, 3, 3>& M,
+                                                         const Eigen::Matrix<Scalar, 3, 3>& R_prev) {
+  const Mat3d Md = M.template cast<double>();
+  Mat3d R;
+  if (!rotation_warm3(Md, R_prev.template cast<double>(), R, warm_orth_tol<Scalar>())) {
+    RotationPath path;
+    R = rotation_fast3(Md, path);
   }
-  return false;
+  return R.template cast<Scalar>();
 }
 
 /// 2D closed form: tr(R^T M) = c (m00 + m11) + s (m10 - m01) for R = [c -s; s c],

@@ -170,4 +170,86 @@ DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol
   out.fro = vsqrt(f2);
 }
 
+/// Warm-start kernel: closest rotation R = P R(q) for R_prev = P and M, all
+/// three COLUMN-major (m[i + 3 j] = M(i, j), Eigen's layout, so the scalar
+/// path reads Eigen storage directly). P must be orthonormal within
+/// `orth_tol` per entry of P^T P - I, else the lane fails. With S = P^T M and
+/// Horn's K = K(S), write q = (1, v): K q = mu q splits into B(mu) v = k0 and
+/// mu = t + k0 . v, B(mu) = (mu + t) I - 2 sym(S), k0 = axial(S - S^T),
+/// t = tr S. Near the optimum v is small: at mu0 = t one solve (adjugate, one
+/// division) gives v0 = B0^-1 k0; one Newton step on f(mu) = mu - t -
+/// k0 . B(mu)^-1 k0 (f' = 1 + |v|^2, f'' = -2 v . B^-1 v; 1/f' by its series)
+/// and the second-order Taylor update of v(mu) follow without another solve.
+/// Certificate (Kato-Temple bound, Parlett 1998, Thm 10.6.1): B0 positive
+/// definite (Sylvester) puts lambda_2(K) <= lambda_max(K_vv) = t - lambda_min(B0)
+/// <= t - det B0 / tr adj B0 (Cauchy interlacing); then lambda_max - rho(q) <=
+/// |K q - sigma q|^2 / (|q|^2 (rho - lambda_2)) for any sigma. A lane passes
+/// when that bound is <= `sub_tol` |M|_F with a positive gap, i.e. R is optimal
+/// to that relative suboptimality. No scaling: lanes with |M|_F^2 outside
+/// (1e-70, 1e70) fail (every product below stays within |M|^8). NaN/Inf/zero
+/// lanes fail too (comparisons with NaN are false; t > 0 is required).
+/// Returns the lane mask of certified results (other lanes: r is garbage).
+template <class V>
+DEFORM_ROTATION_INLINE auto warm_kernel(const V* m, const V* p, V orth_tol, V sub_tol, V (&r)[9]) {
+  // P^T P - I, upper triangle: column i of P is p[3 i .. 3 i + 2]
+  const V g00 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - V(1);
+  const V g11 = p[3] * p[3] + p[4] * p[4] + p[5] * p[5] - V(1);
+  const V g22 = p[6] * p[6] + p[7] * p[7] + p[8] * p[8] - V(1);
+  const V g01 = p[0] * p[3] + p[1] * p[4] + p[2] * p[5];
+  const V g02 = p[0] * p[6] + p[1] * p[7] + p[2] * p[8];
+  const V g12 = p[3] * p[6] + p[4] * p[7] + p[5] * p[8];
+  const V gmax = vmax(vmax(vmax(vabs(g00), vabs(g11)), vmax(vabs(g22), vabs(g01))), vmax(vabs(g02), vabs(g12)));
+  V s[9];  // S = P^T M, row-major: S(i, j) = column i of P . column j of M
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      s[3 * i + j] = p[3 * i] * m[3 * j] + p[3 * i + 1] * m[3 * j + 1] + p[3 * i + 2] * m[3 * j + 2];
+  const V t = s[0] + s[4] + s[8];
+  const V k1 = s[7] - s[5], k2 = s[2] - s[6], k3 = s[3] - s[1];
+  const V o01 = -(s[1] + s[3]), o02 = -(s[2] + s[6]), o12 = -(s[5] + s[7]);
+  // B0 = B(t): diagonal 2 (t - S_ii)
+  const V b00 = V(2) * (s[4] + s[8]), b11 = V(2) * (s[0] + s[8]), b22 = V(2) * (s[0] + s[4]);
+  const V A00 = b11 * b22 - o12 * o12, A01 = o02 * o12 - o01 * b22, A02 = o01 * o12 - o02 * b11;
+  const V A11 = b00 * b22 - o02 * o02, A12 = o01 * o02 - b00 * o12, A22 = b00 * b11 - o01 * o01;
+  const V det = b00 * A00 + o01 * A01 + o02 * A02;
+  const V inv = V(1) / det;
+  const V v1 = (A00 * k1 + A01 * k2 + A02 * k3) * inv;
+  const V v2 = (A01 * k1 + A11 * k2 + A12 * k3) * inv;
+  const V v3 = (A02 * k1 + A12 * k2 + A22 * k3) * inv;
+  const V w1 = (A00 * v1 + A01 * v2 + A02 * v3) * inv;  // w = B0^-1 v0 = -dv/dmu
+  const V w2 = (A01 * v1 + A11 * v2 + A12 * v3) * inv;
+  const V w3 = (A02 * v1 + A12 * v2 + A22 * v3) * inv;
+  const V z1 = (A00 * w1 + A01 * w2 + A02 * w3) * inv;  // z = B0^-1 w = d2v/dmu2 / 2
+  const V z2 = (A01 * w1 + A11 * w2 + A12 * w3) * inv;
+  const V z3 = (A02 * w1 + A12 * w2 + A22 * w3) * inv;
+  const V vv = v1 * v1 + v2 * v2 + v3 * v3;
+  const V vw = v1 * w1 + v2 * w2 + v3 * w3;
+  const V mf0 = k1 * v1 + k2 * v2 + k3 * v3;    // -f(mu0), mu0 = t
+  const V dn = mf0 * (V(1) - vv + vv * vv);     // Newton: -f0 / (1 + vv) to O(vv^3)
+  const V d = dn * (V(1) + vw * dn);            // with the f'' term (Halley to first order)
+  const V x1 = v1 - d * w1 + d * d * z1, x2 = v2 - d * w2 + d * d * z2, x3 = v3 - d * w3 + d * d * z3;
+  // residual at sigma = t + k0 . x: e = k0 - B(sigma) x = k0 - B0 x - (sigma - t) x
+  const V ds = k1 * x1 + k2 * x2 + k3 * x3;
+  const V e1 = k1 - (b00 * x1 + o01 * x2 + o02 * x3) - ds * x1;
+  const V e2 = k2 - (o01 * x1 + b11 * x2 + o12 * x3) - ds * x2;
+  const V e3 = k3 - (o02 * x1 + o12 * x2 + b22 * x3) - ds * x3;
+  const V rr = e1 * e1 + e2 * e2 + e3 * e3;
+  const V xx = x1 * x1 + x2 * x2 + x3 * x3;
+  // rho >= sigma - |x . e| / |q|^2; (rho - lambda_2) trA >= (rho - t) trA + det B0
+  const V trA = A00 + A11 + A22;
+  const V gapA = (ds - vabs(x1 * e1 + x2 * e2 + x3 * e3)) * trA + det;
+  const V f2 = ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
+               ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+  const V fl = V(1e-6) * t;
+  // t well above rounding keeps the Sylvester margins meaningful (B0 entries ~ |M|)
+  const auto ok = (gmax <= orth_tol) & (V(1e-70) < f2) & (f2 < V(1e70)) & (t * t > V(1e-8) * f2) & (b00 > fl) &
+                  (A22 > fl * fl) & (det > fl * fl * fl) & (gapA > V(0)) &
+                  (rr * trA <= sub_tol * vsqrt(f2) * gapA * (V(1) + xx));
+  const V q[4] = {V(1), x1, x2, x3};
+  V rq[9];
+  quaternion_to_matrix(q, rq);
+  for (int i = 0; i < 3; ++i)  // R = P R(q), column-major out
+    for (int j = 0; j < 3; ++j) r[i + 3 * j] = p[i] * rq[j] + p[i + 3] * rq[3 + j] + p[i + 6] * rq[6 + j];
+  return ok;
+}
+
 }  // namespace deform::detail

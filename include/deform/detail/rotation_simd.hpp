@@ -201,4 +201,49 @@ inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
   closest_rotations_fast3_scalar<Scalar>(M + i, R + i, n - i);
 }
 
+#ifdef DEFORM_ROTATION_SIMD
+/// One warm-start lane group: V::width matrices; R holds R_prev on entry (R
+/// may alias M: all is read first). Lanes failing warm_kernel's certificate run cold Fast.
+template <class V, class Scalar>
+inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
+  constexpr int W = V::width;
+  alignas(64) double in[9][W], prev[9][W];
+  for (int l = 0; l < W; ++l)
+    for (int k = 0; k < 9; ++k) {
+      in[k][l] = double(M[l].data()[k]);  // column-major, as warm_kernel reads
+      prev[k][l] = double(R[l].data()[k]);
+    }
+  V m[9], p[9], r[9];
+  for (int k = 0; k < 9; ++k) {
+    m[k] = V::load(in[k]);
+    p[k] = V::load(prev[k]);
+  }
+  const unsigned ok = lane_bits(warm_kernel<V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
+  for (int k = 0; k < 9; ++k) r[k].store(prev[k]);
+  for (int l = 0; l < W; ++l) {
+    if (ok & (1u << l)) {
+      for (int k = 0; k < 9; ++k) R[l].data()[k] = Scalar(prev[k][l]);
+    } else {
+      Mat3d Ml;
+      for (int k = 0; k < 9; ++k) Ml.data()[k] = in[k][l];
+      RotationPath path;
+      R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
+    }
+  }
+}
+#endif
+
+/// Batch warm start 3D: SIMD groups where compiled for them, scalar tail.
+template <class Scalar>
+inline void closest_rotations_warm3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R,
+                                    std::size_t n) {
+  std::size_t i = 0;
+#ifdef DEFORM_ROTATION_SIMD
+  constexpr std::size_t W2 = static_cast<std::size_t>(SimdD2::width), W = static_cast<std::size_t>(SimdD::width);
+  for (; i + W2 <= n; i += W2) closest_rotations_warm3_group<SimdD2, Scalar>(M + i, R + i);
+  for (; i + W <= n; i += W) closest_rotations_warm3_group<SimdD, Scalar>(M + i, R + i);
+#endif
+  for (; i < n; ++i) R[i] = rotation_warm_or_cold3<Scalar>(M[i], R[i]);
+}
+
 }  // namespace deform::detail
