@@ -789,6 +789,9 @@ class ShapeMatching {
   Status step_impl(double dt, StepResult& r) {
     if (!initialized_) return Status::not_initialized("ShapeMatching: step before a successful compute");
     if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("dt must be positive and finite, got " + std::to_string(dt));
+    // dt^2 and 1/dt^2 must stay finite and non-zero (velocities are dx/dt)
+    if (!(dt * dt > 0) || !std::isfinite(1.0 / (dt * dt)))
+      return Status::invalid_input("dt is too small (dt^2 underflows), got " + std::to_string(dt));
     if (opt_.integrator == ShapeMatchingIntegrator::Implicit) return step_implicit(dt, r);
     return step_explicit(dt, r);
   }
