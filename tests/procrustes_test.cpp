@@ -187,3 +187,21 @@ TEST_CASE("closest rotation: warm start rejects a non-orthonormal R_prev", "[pro
     check_bar<double, 3>(one, out, "warm from a non-orthonormal R_prev");
   }
 }
+
+TEST_CASE("closest rotation: warm start certificate survives det < 0 with s2 - s3 ~ 1e-10", "[procrustes]") {
+  // regression: det B0 at rounding level passed a too-small Sylvester margin
+  // (the bench's near_equal input 3951 came back 1e-8 suboptimal)
+  deform::detail::RotationInputGenerator<double, 3> gen(2024 + static_cast<unsigned>(RotationInput::NearEqual));
+  const auto M = gen.make(RotationInput::NearEqual, 4096);
+  Mats<double, 3> R(M.size());
+  for (std::size_t i = 0; i < M.size(); ++i) {
+    const Eigen::Matrix3d R0 = deform::closest_rotation<double, 3>(M[i], RotationMethod::JacobiSvd);
+    Eigen::Matrix<long double, 3, 1> axis(gen.normal(), gen.normal(), gen.normal());
+    R[i] = R0 * Eigen::AngleAxis<long double>(0.05L, axis.normalized()).toRotationMatrix().cast<double>();
+  }
+  Mats<double, 3> W(M.size());
+  for (std::size_t i = 0; i < M.size(); ++i) W[i] = deform::closest_rotation_warm<double, 3>(M[i], R[i]);
+  check_bar<double, 3>(M, W, "warm, near-equal singular values");
+  deform::closest_rotations_warm<double, 3>(M.data(), R.data(), M.size());
+  check_bar<double, 3>(M, R, "batch warm, near-equal singular values");
+}

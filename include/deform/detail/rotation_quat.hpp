@@ -185,7 +185,8 @@ DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol
 /// <= t - det B0 / tr adj B0 (Cauchy interlacing); then lambda_max - rho(q) <=
 /// |K q - sigma q|^2 / (|q|^2 (rho - lambda_2)) for any sigma. A lane passes
 /// when that bound is <= `sub_tol` |M|_F with a positive gap, i.e. R is optimal
-/// to that relative suboptimality. No scaling: lanes with |M|_F^2 outside
+/// to that relative suboptimality. Sylvester's minors must exceed 1e-4 |M|_F
+/// (per power of |M|) so that rounding cannot fake definiteness. No scaling: lanes with |M|_F^2 outside
 /// (1e-70, 1e70) fail (every product below stays within |M|^8). NaN/Inf/zero
 /// lanes fail too (comparisons with NaN are false; t > 0 is required).
 /// Returns the lane mask of certified results (other lanes: r is garbage).
@@ -239,11 +240,13 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m, const V* p, V orth_tol, V su
   const V gapA = (ds - vabs(x1 * e1 + x2 * e2 + x3 * e3)) * trA + det;
   const V f2 = ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
                ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
-  const V fl = V(1e-6) * t;
-  // t well above rounding keeps the Sylvester margins meaningful (B0 entries ~ |M|)
-  const auto ok = (gmax <= orth_tol) & (V(1e-70) < f2) & (f2 < V(1e70)) & (t * t > V(1e-8) * f2) & (b00 > fl) &
-                  (A22 > fl * fl) & (det > fl * fl * fl) & (gapA > V(0)) &
-                  (rr * trA <= sub_tol * vsqrt(f2) * gapA * (V(1) + xx));
+  const V fro = vsqrt(f2);
+  // Sylvester margins far above the rounding of B0's minors (~1e-16 |M|^k): a
+  // det B0 at noise level can have either sign (tr adj B0 < 0 was seen)
+  const V fl = V(1e-4) * fro;
+  const auto ok = (gmax <= orth_tol) & (V(1e-70) < f2) & (f2 < V(1e70)) & (t > V(0)) & (b00 > fl) &
+                  (A22 > fl * fl) & (det > fl * fl * fl) & (trA > V(0)) & (gapA > V(0)) &
+                  (rr * trA <= sub_tol * fro * gapA * (V(1) + xx));
   const V q[4] = {V(1), x1, x2, x3};
   V rq[9];
   quaternion_to_matrix(q, rq);
