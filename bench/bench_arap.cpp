@@ -121,7 +121,9 @@ int main(int argc, char** argv) {
       }
 
       // Plain vs Anderson to the 1e-6 tolerance, with the better mode.
-      const int cap = nV <= 20000 ? 20000 : nV <= 200000 ? 3000 : 400;
+      // Iteration caps keep the default run within the 15-minute budget; a
+      // capped plain run makes the reported Anderson speed-up a lower bound.
+      const int cap = args.quick() ? 1000 : nV <= 20000 ? 4000 : nV <= 200000 ? 300 : 100;
       Eigen::MatrixXd U_K;
       int plain_iterations = 0;
       for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson}) {
