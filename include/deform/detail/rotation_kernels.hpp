@@ -127,7 +127,8 @@ inline bool special_or_scaled(const Mat3d& M, Mat3d& R, Mat3d& Ms) {
   return false;
 }
 
-/// Fast 3D method: QCP (Theobald 2005) on the power-of-two scaled M, accepted
+/// Fast 3D method: QCP (Theobald 2005) on M (power-of-two scaled outside
+/// (1e-30, 1e30)), accepted
 /// when its certificate holds, else the JacobiSVD reference. One pass over M
 /// does the finiteness test (0 * x != 0 for NaN/Inf), the max and the copy.
 inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
@@ -144,8 +145,13 @@ inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
     path = zero != 0 ? RotationPath::NonFinite : RotationPath::Zero;
     return Mat3d::Identity();
   }
-  const double sc = pow2_inverse_scale(mx);
-  for (double& v : m) v *= sc;
+  // the kernel's products reach |M|^6: within (1e-30, 1e30) no scaling is
+  // needed, which keeps the max/scale chain off the critical path
+  double sc = 1;
+  if (!(mx > 1e-30 && mx < 1e30)) {
+    sc = pow2_inverse_scale(mx);
+    for (double& v : m) v *= sc;
+  }
   QcpLanes<double> out;
   qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol, out);
   if (!(vabs(out.subopt) <= kQcpCertTol * out.fro)) {  // second try from where Newton stopped
