@@ -166,8 +166,12 @@ inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   }
   // NaN/Inf or zero lanes: compute on the identity (harmless), redo in scalar
   const auto good = (zero == V(0.0)) & (V(0.0) < mx);
-  const V sc = pow2_inverse_scale(select(good, mx, V(1.0)));
-  for (int k = 0; k < 9; ++k) m[k] = select(good, m[k] * sc, V(k % 4 == 0 ? 1.0 : 0.0));
+  // as rotation_fast3: no scaling while every lane has max |M| in (1e-30, 1e30)
+  const auto in_range = (V(1e-30) < mx) & (mx < V(1e30));
+  if (lane_bits(in_range) != (1u << W) - 1) {
+    const V sc = pow2_inverse_scale(select(good, mx, V(1.0)));
+    for (int k = 0; k < 9; ++k) m[k] = select(good, m[k] * sc, V(k % 4 == 0 ? 1.0 : 0.0));
+  }
   QcpLanes<V> out;
   qcp_kernel<V>(m, kQcpMaxIter, V(kQcpStepTol), out);
   const unsigned ok = lane_bits(good & (vabs(out.subopt) <= V(kQcpCertTol) * out.fro));
