@@ -149,21 +149,45 @@ inline void closest_rotations_fast3_scalar(const Eigen::Matrix<Scalar, 3, 3>* M,
 }
 
 #ifdef DEFORM_ROTATION_SIMD
+/// Lane staging: out[k][l] = M[l].data()[k] (column-major entries), widened to double.
+template <int W, class Scalar>
+inline void stage_lanes(const Eigen::Matrix<Scalar, 3, 3>* M, double (&out)[9][W]) {
+  for (int l = 0; l < W; ++l)
+    for (int k = 0; k < 9; ++k) out[k][l] = double(M[l].data()[k]);
+}
+
+/// Write-back of a lane group: certified lanes (bits of `ok`) from r, the
+/// others by the scalar cold Fast path on their staged input.
+template <int W, class Scalar>
+inline void commit_lanes(unsigned ok, const double (&r)[9][W], const double (&in)[9][W],
+                         Eigen::Matrix<Scalar, 3, 3>* R) {
+  for (int l = 0; l < W; ++l) {
+    if (ok & (1u << l)) {
+      for (int k = 0; k < 9; ++k) R[l].data()[k] = Scalar(r[k][l]);
+    } else {
+      Mat3d Ml;
+      for (int k = 0; k < 9; ++k) Ml.data()[k] = in[k][l];
+      RotationPath path;
+      R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
+    }
+  }
+}
+
 /// One lane group: V::width matrices from M, results to R (may alias M).
 template <class V, class Scalar>
 inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
   constexpr int W = V::width;
   alignas(64) double in[9][W];
-  for (int l = 0; l < W; ++l)
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) in[3 * i + j][l] = double(M[l](i, j));
-  V m[9];
+  stage_lanes<W>(M, in);
+  V m[9];  // row-major for qcp_kernel: m[3 i + j] = M(i, j) = in[i + 3 j]
   V zero(0.0), mx(0.0);
-  for (int k = 0; k < 9; ++k) {
-    m[k] = V::load(in[k]);
-    zero = zero + m[k] * V(0.0);
-    mx = vmax(mx, vabs(m[k]));
-  }
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const int k = 3 * i + j;
+      m[k] = V::load(in[i + 3 * j]);
+      zero = zero + m[k] * V(0.0);
+      mx = vmax(mx, vabs(m[k]));
+    }
   // NaN/Inf or zero lanes: compute on the identity (harmless), redo in scalar
   const auto good = (zero == V(0.0)) & (V(0.0) < mx);
   // as rotation_fast3: no scaling while every lane has max |M| in (1e-30, 1e30)
@@ -176,19 +200,9 @@ inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   qcp_kernel<V>(m, kQcpMaxIter, V(kQcpStepTol), out);
   const unsigned ok = lane_bits(good & (vabs(out.subopt) <= V(kQcpCertTol) * out.fro));
   alignas(64) double r[9][W];
-  for (int k = 0; k < 9; ++k) out.r[k].store(r[k]);
-  for (int l = 0; l < W; ++l) {
-    if (ok & (1u << l)) {
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) R[l](i, j) = Scalar(r[3 * i + j][l]);
-    } else {
-      Mat3d Ml;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) Ml(i, j) = in[3 * i + j][l];
-      RotationPath path;
-      R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
-    }
-  }
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out.r[3 * i + j].store(r[i + 3 * j]);
+  commit_lanes<W>(ok, r, in, R);
 }
 #endif
 
@@ -211,12 +225,9 @@ inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
 template <class V, class Scalar>
 inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
   constexpr int W = V::width;
-  alignas(64) double in[9][W], prev[9][W];
-  for (int l = 0; l < W; ++l)
-    for (int k = 0; k < 9; ++k) {
-      in[k][l] = double(M[l].data()[k]);  // column-major, as warm_kernel reads
-      prev[k][l] = double(R[l].data()[k]);
-    }
+  alignas(64) double in[9][W], prev[9][W];  // column-major, as warm_kernel reads
+  stage_lanes<W>(M, in);
+  stage_lanes<W>(R, prev);
   V m[9], p[9], r[9];
   for (int k = 0; k < 9; ++k) {
     m[k] = V::load(in[k]);
@@ -224,16 +235,7 @@ inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   }
   const unsigned ok = lane_bits(warm_kernel<V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
   for (int k = 0; k < 9; ++k) r[k].store(prev[k]);
-  for (int l = 0; l < W; ++l) {
-    if (ok & (1u << l)) {
-      for (int k = 0; k < 9; ++k) R[l].data()[k] = Scalar(prev[k][l]);
-    } else {
-      Mat3d Ml;
-      for (int k = 0; k < 9; ++k) Ml.data()[k] = in[k][l];
-      RotationPath path;
-      R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
-    }
-  }
+  commit_lanes<W>(ok, prev, in, R);
 }
 #endif
 
