@@ -206,15 +206,28 @@ inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
 }
 #endif
 
+#ifdef DEFORM_ROTATION_SIMD
+/// Runs group(V{}, i) over [0, n) in lane groups of SimdD2, then SimdD;
+/// returns the first index left for the scalar tail.
+template <class Group>
+inline std::size_t for_lane_groups(std::size_t n, Group&& group) {
+  std::size_t i = 0;
+  constexpr std::size_t W2 = static_cast<std::size_t>(SimdD2::width), W = static_cast<std::size_t>(SimdD::width);
+  for (; i + W2 <= n; i += W2) group(SimdD2{}, i);
+  for (; i + W <= n; i += W) group(SimdD{}, i);
+  return i;
+}
+#endif
+
 /// Batch Fast 3D: SIMD groups where compiled for them, scalar tail.
 template <class Scalar>
 inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R,
                                     std::size_t n) {
   std::size_t i = 0;
 #ifdef DEFORM_ROTATION_SIMD
-  constexpr std::size_t W2 = static_cast<std::size_t>(SimdD2::width), W = static_cast<std::size_t>(SimdD::width);
-  for (; i + W2 <= n; i += W2) closest_rotations_fast3_group<SimdD2, Scalar>(M + i, R + i);
-  for (; i + W <= n; i += W) closest_rotations_fast3_group<SimdD, Scalar>(M + i, R + i);
+  i = for_lane_groups(n, [&](auto lanes, std::size_t b) {
+    closest_rotations_fast3_group<decltype(lanes), Scalar>(M + b, R + b);
+  });
 #endif
   closest_rotations_fast3_scalar<Scalar>(M + i, R + i, n - i);
 }
@@ -245,9 +258,9 @@ inline void closest_rotations_warm3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
                                     std::size_t n) {
   std::size_t i = 0;
 #ifdef DEFORM_ROTATION_SIMD
-  constexpr std::size_t W2 = static_cast<std::size_t>(SimdD2::width), W = static_cast<std::size_t>(SimdD::width);
-  for (; i + W2 <= n; i += W2) closest_rotations_warm3_group<SimdD2, Scalar>(M + i, R + i);
-  for (; i + W <= n; i += W) closest_rotations_warm3_group<SimdD, Scalar>(M + i, R + i);
+  i = for_lane_groups(n, [&](auto lanes, std::size_t b) {
+    closest_rotations_warm3_group<decltype(lanes), Scalar>(M + b, R + b);
+  });
 #endif
   for (; i < n; ++i) R[i] = rotation_warm_or_cold3<Scalar>(M[i], R[i]);
 }
