@@ -170,6 +170,13 @@ DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol
   out.fro = vsqrt(f2);
 }
 
+/// |M|_F^2 of a 9-entry matrix (any layout).
+template <class V>
+DEFORM_ROTATION_INLINE V f2_of(const V* m) {
+  return ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
+         ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+}
+
 /// Warm-start kernel: closest rotation R = P R(q) for R_prev = P and M, all
 /// three COLUMN-major (m[i + 3 j] = M(i, j), Eigen's layout, so the scalar
 /// path reads Eigen storage directly). P must be orthonormal within
@@ -186,12 +193,26 @@ DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol
 /// |K q - sigma q|^2 / (|q|^2 (rho - lambda_2)) for any sigma. A lane passes
 /// when that bound is <= `sub_tol` |M|_F with a positive gap, i.e. R is optimal
 /// to that relative suboptimality. Sylvester's minors must exceed 1e-4 |M|_F
-/// (per power of |M|) so that rounding cannot fake definiteness. No scaling: lanes with |M|_F^2 outside
-/// (1e-70, 1e70) fail (every product below stays within |M|^8). NaN/Inf/zero
+/// (per power of |M|) so that rounding cannot fake definiteness. No scaling:
+/// lanes with max |M_ij| outside (1e-30, 1e30) or max |P_ij| >= 2 fail (and run on the identity, so valid
+/// input raises no FP exception). NaN/Inf/zero
 /// lanes fail too (comparisons with NaN are false; t > 0 is required).
 /// Returns the lane mask of certified results (other lanes: r is garbage).
 template <class V>
-DEFORM_ROTATION_INLINE auto warm_kernel(const V* m, const V* p, V orth_tol, V sub_tol, V (&r)[9]) {
+DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol, V sub_tol, V (&r)[9]) {
+  // lanes outside the safe range run on the identity (no FP exception on
+  // valid input: overflow, division by zero) and fail
+  V mx(0.0), pmx(0.0);
+  for (int k = 0; k < 9; ++k) {
+    mx = vmax(mx, vabs(m_in[k]));
+    pmx = vmax(pmx, vabs(p_in[k]));
+  }
+  const auto safe = (V(1e-30) < mx) & (mx < V(1e30)) & (pmx < V(2));
+  V m[9], p[9];
+  for (int k = 0; k < 9; ++k) {
+    m[k] = select(safe, m_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
+    p[k] = select(safe, p_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
+  }
   // P^T P - I, upper triangle: column i of P is p[3 i .. 3 i + 2]
   const V g00 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - V(1);
   const V g11 = p[3] * p[3] + p[4] * p[4] + p[5] * p[5] - V(1);
@@ -212,7 +233,10 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m, const V* p, V orth_tol, V su
   const V A00 = b11 * b22 - o12 * o12, A01 = o02 * o12 - o01 * b22, A02 = o01 * o12 - o02 * b11;
   const V A11 = b00 * b22 - o02 * o02, A12 = o01 * o02 - b00 * o12, A22 = b00 * b11 - o01 * o01;
   const V det = b00 * A00 + o01 * A01 + o02 * A02;
-  const V inv = V(1) / det;
+  // det B0 below the Sylvester margin fails anyway: divide by 1 there
+  const V fro = vsqrt(f2_of(m));
+  const V fl = V(1e-4) * fro;
+  const V inv = V(1) / select(det > fl * fl * fl, det, V(1));
   const V v1 = (A00 * k1 + A01 * k2 + A02 * k3) * inv;
   const V v2 = (A01 * k1 + A11 * k2 + A12 * k3) * inv;
   const V v3 = (A02 * k1 + A12 * k2 + A22 * k3) * inv;
@@ -238,13 +262,9 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m, const V* p, V orth_tol, V su
   // rho >= sigma - |x . e| / |q|^2; (rho - lambda_2) trA >= (rho - t) trA + det B0
   const V trA = A00 + A11 + A22;
   const V gapA = (ds - vabs(x1 * e1 + x2 * e2 + x3 * e3)) * trA + det;
-  const V f2 = ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
-               ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
-  const V fro = vsqrt(f2);
-  // Sylvester margins far above the rounding of B0's minors (~1e-16 |M|^k): a
-  // det B0 at noise level can have either sign (tr adj B0 < 0 was seen)
-  const V fl = V(1e-4) * fro;
-  const auto ok = (gmax <= orth_tol) & (V(1e-70) < f2) & (f2 < V(1e70)) & (t > V(0)) & (b00 > fl) &
+  // Sylvester margins (fl above) far above the rounding of B0's minors
+  // (~1e-16 |M|^k): a det B0 at noise level can have either sign (tr adj B0 < 0 was seen)
+  const auto ok = safe & (gmax <= orth_tol) & (t > V(0)) & (b00 > fl) &
                   (A22 > fl * fl) & (det > fl * fl * fl) & (trA > V(0)) & (gapA > V(0)) &
                   (rr * trA <= sub_tol * fro * gapA * (V(1) + xx));
   const V q[4] = {V(1), x1, x2, x3};
