@@ -194,9 +194,9 @@ DEFORM_ROTATION_INLINE V f2_of(const V* m) {
 /// when that bound is <= `sub_tol` |M|_F with a positive gap, i.e. R is optimal
 /// to that relative suboptimality. Sylvester's minors must exceed 1e-4 |M|_F
 /// (per power of |M|) so that rounding cannot fake definiteness. No scaling:
-/// lanes with max |M_ij| outside (1e-30, 1e30) or max |P_ij| >= 2 fail (and run on the identity, so valid
-/// input raises no FP exception). NaN/Inf/zero
-/// lanes fail too (comparisons with NaN are false; t > 0 is required).
+/// lanes with max |M_ij| outside (1e-30, 1e30) or max |P_ij| >= 2 fail and run
+/// on the identity (valid input raises no FP exception). NaN/Inf/zero lanes
+/// fail too (comparisons with NaN are false; t > 0 is required).
 /// Returns the lane mask of certified results (other lanes: r is garbage).
 template <class V>
 DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol, V sub_tol, V (&r)[9]) {
