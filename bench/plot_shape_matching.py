@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Charts for bench_shape_matching's CSVs.
 
-usage: /usr/bin/python3 bench/plot_shape_matching.py [DIR]   (DIR: the bench --out folder)
+usage: /usr/bin/python3 bench/plot_shape_matching.py [--out] [DIR]   (DIR: the bench --out folder)
 """
 import csv
 import os
@@ -148,6 +148,7 @@ def cantilever(d):
 
 
 if __name__ == "__main__":
-    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    args = [a for a in sys.argv[1:] if a != "--out"]
+    d = args[0] if args else "."
     for f in (stability, energy, accuracy, explicit_cost, implicit_scaling, cantilever):
         f(d)
