@@ -10,6 +10,9 @@ if(DEFORM_BUILD_TESTS)
   add_test(NAME cli_arap_bends_strip
     COMMAND deform-arap ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05"
             --move "x>0.95" --by 0,0.3,0 --rotate 1,0,0,30 --iterations 20 -o ${_work}/strip_out.obj)
+  # Progress lines on (as on a terminal), so the per-iteration hook runs too.
+  set_tests_properties(cli_arap_bends_strip PROPERTIES ENVIRONMENT DEFORM_PROGRESS=1
+    PASS_REGULAR_EXPRESSION "iteration +20 +energy")
   add_test(NAME cli_arap_rejects_bad_selection
     COMMAND deform-arap ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "q<3" -o ${_work}/x.obj)
   set_tests_properties(cli_arap_rejects_bad_selection PROPERTIES WILL_FAIL TRUE)

@@ -229,6 +229,11 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr, "handles: %zu fixed, %zu moved\n", fixed.size(), handles.size() - fixed.size());
 
+  if (isatty(fileno(stderr)) || std::getenv("DEFORM_PROGRESS"))
+    cli.options.on_iteration = [](int iteration, double energy, double seconds) {
+      std::fprintf(stderr, "iteration %4d  energy %.9g  time %.3f s\n", iteration, energy, seconds);
+      return true;
+    };
   const auto tc = Clock::now();
   deform::ArapSolver<double, 3> solver;
   solver.compute(V, F, handles, cli.options);
@@ -245,10 +250,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "deform-arap: %s\n", result.status.message().c_str());
     return 1;
   }
-  if (isatty(fileno(stderr)) || std::getenv("DEFORM_PROGRESS"))
-    for (size_t k = 0; k < result.energy_history.size(); ++k)
-      std::fprintf(stderr, "iteration %3zu  energy %.9g  time %.3f s\n", k + 1, result.energy_history[k],
-                   result.time_history[k]);
 
   const deform::Status wrote = deform::write_obj(cli.output, U, F);
   if (!wrote.ok()) {

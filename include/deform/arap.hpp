@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -86,6 +87,10 @@ struct ArapOptions {
   std::vector<int> roi;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;
+  /// Progress hook: called after each iteration with (iteration from 1,
+  /// energy, seconds since solve() began); return false to stop early.
+  /// Default empty (no call).
+  std::function<bool(int, double, double)> on_iteration;
 };
 
 /// Result of ArapSolver::solve.
@@ -567,6 +572,7 @@ class ArapSolver {
       res.time_history.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       const double drop = E - En;
       E = En;
+      if (m.opts.on_iteration && !m.opts.on_iteration(res.iterations, En, res.time_history.back())) break;
       if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
         res.converged = true;
         break;
