@@ -786,12 +786,21 @@ class ShapeMatching {
   }
 
   // ---------------------------------------------------------------- step
+  // First particle whose new position xn_ or velocity (xn_ - x_) / h is not
+  // finite, or -1: checked before a step commits anything.
+  int first_non_finite(Scalar inv_h) const {
+    for (int i = 0; i < n_; ++i)
+      if (!xn_.row(i).allFinite() || !((xn_.row(i) - x_.row(i)) * inv_h).allFinite()) return i;
+    return -1;
+  }
+
   Status step_impl(double dt, StepResult& r) {
     if (!initialized_) return Status::not_initialized("ShapeMatching: step before a successful compute");
     if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("dt must be positive and finite, got " + std::to_string(dt));
     // dt^2 and 1/dt^2 must stay finite and non-zero (velocities are dx/dt)
     if (!(dt * dt > 0) || !std::isfinite(1.0 / (dt * dt)))
       return Status::invalid_input("dt is too small (dt^2 underflows), got " + std::to_string(dt));
+    if (!std::isfinite(dt * dt)) return Status::invalid_input("dt is too large (dt^2 overflows), got " + std::to_string(dt));
     if (opt_.integrator == ShapeMatchingIntegrator::Implicit) return step_implicit(dt, r);
     return step_explicit(dt, r);
   }
@@ -823,7 +832,6 @@ class ShapeMatching {
     // 3. blend the goals (mass split equally: each incidence carries m_i / n_i)
     const bool uniform = opt_.cluster_stiffness.empty();
     const Scalar alpha = static_cast<Scalar>(opt_.stiffness);
-    bool non_finite = false;
     if (lattice_.enabled() && !quad && !sleeping) {
       const int ch = Dim * Dim + Dim + (uniform ? 0 : 1);
       const Scalar* S = lattice_goal_sums(true, false, !uniform);
@@ -854,9 +862,11 @@ class ShapeMatching {
     detail::parallel_for(n_, threads_, [&](int i) {
       if (!pinned_[i]) project_contacts(i, x_, xn_);
     });
-    for (int i = 0; i < n_ && !non_finite; ++i) non_finite = !xn_.row(i).allFinite();
-    if (non_finite) return Status::numerical_issue("explicit step produced a non-finite position; state kept");
     const Scalar inv_h = Scalar(1) / h;
+    const int bad = first_non_finite(inv_h);
+    if (bad >= 0)
+      return Status::numerical_issue("explicit step produced a non-finite position or velocity (particle " +
+                                     std::to_string(bad) + "); state kept");
     const Scalar still2 = static_cast<Scalar>(opt_.sleep_velocity * opt_.sleep_velocity);
     int awake = 0;
     if (sleeping) std::fill(island_still_.begin(), island_still_.end(), std::numeric_limits<int>::max());
@@ -1078,6 +1088,11 @@ class ShapeMatching {
         break;
       }
     }
+    // std::max above drops NaN, so the committed state is checked as a whole.
+    const int bad = first_non_finite(Scalar(1) / h);
+    if (bad >= 0)
+      return Status::numerical_issue("implicit step produced a non-finite position or velocity (particle " +
+                                     std::to_string(bad) + "); state kept");
     for (int i = 0; i < n_; ++i) {
       if (pinned_[i]) v_.row(i).setZero();
       else v_.row(i) = (xn_.row(i) - x_.row(i)) / h;
