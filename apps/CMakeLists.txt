@@ -20,3 +20,48 @@ if(DEFORM_BUILD_TESTS)
     COMMAND deform-arap ${_work}/does_not_exist.obj --fix "x<0.1" --move "x>0.9" -o ${_work}/x.obj)
   set_tests_properties(cli_arap_rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 endif()
+
+add_executable(deform-drop deform_drop.cpp)
+target_link_libraries(deform-drop PRIVATE deform_dev)
+
+if(DEFORM_BUILD_TESTS)
+  set(_data ${CMAKE_CURRENT_SOURCE_DIR}/testdata)
+  set(_frames ${_work}/drop_frames)
+  add_test(NAME cli_drop_help COMMAND deform-drop --help)
+  set_tests_properties(cli_drop_help PROPERTIES PASS_REGULAR_EXPRESSION "usage: deform-drop")
+  # Drops the quad cube onto the ground; progress on, so the per-frame line runs.
+  add_test(NAME cli_drop_cube
+    COMMAND deform-drop ${_data}/cube.obj -o ${_frames} --frames 12 --substeps 2 --drop-height 0.1
+            --ground --stiffness 0.8)
+  set_tests_properties(cli_drop_cube PROPERTIES ENVIRONMENT DEFORM_PROGRESS=1 FIXTURES_SETUP drop_frames
+    PASS_REGULAR_EXPRESSION "frame +11 +t 0.183 s.*12 frames, 56 particles, [0-9]+ clusters, 22 steps")
+  # The last frame parses (read back by the tool itself) with the input's counts.
+  add_test(NAME cli_drop_frame_parses COMMAND deform-drop ${_frames}/frame_0011.obj -o ${_work}/drop_reread --frames 1)
+  set_tests_properties(cli_drop_frame_parses PROPERTIES FIXTURES_REQUIRED drop_frames
+    PASS_REGULAR_EXPRESSION "frame_0011.obj: 56 vertices, 108 triangles")
+  add_test(NAME cli_drop_implicit_kring
+    COMMAND deform-drop ${_data}/cube.obj -o ${_work}/drop_implicit --frames 4 --integrator implicit
+            --clusters kring --rings 1 --mode linear --pin "y>0.9" --mass uniform)
+  set_tests_properties(cli_drop_implicit_kring PROPERTIES
+    PASS_REGULAR_EXPRESSION "56 particles, 56 clusters \\(k-ring\\), 16 pinned.*4 frames")
+
+  # Bad arguments exit 2, failed files 1; the message names the problem.
+  function(drop_expect name code regex)
+    list(JOIN ARGN "|" _args)
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -DPROG=$<TARGET_FILE:deform-drop> "-DARGS=${_args}"
+             -DEXPECT_CODE=${code} "-DEXPECT_STDERR=${regex}" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+  endfunction()
+  drop_expect(cli_drop_rejects_bad_stiffness 2 "--stiffness: '1.5' is not a number in \\[0, 1\\]"
+              ${_data}/cube.obj -o ${_work}/x --stiffness 1.5)
+  drop_expect(cli_drop_rejects_bad_integrator 2 "--integrator: unknown value 'verlet'"
+              ${_data}/cube.obj -o ${_work}/x --integrator verlet)
+  drop_expect(cli_drop_rejects_bad_frames 2 "--frames: '2.5' is not a whole number"
+              ${_data}/cube.obj -o ${_work}/x --frames 2.5)
+  drop_expect(cli_drop_rejects_bad_pin 2 "--pin: 'q<3': a rule starts with x, y or z"
+              ${_data}/cube.obj -o ${_work}/x --pin "q<3")
+  drop_expect(cli_drop_rejects_missing_output 2 "no output folder" ${_data}/cube.obj)
+  drop_expect(cli_drop_rejects_unknown_option 2 "unknown option '--bogus'" ${_data}/cube.obj -o ${_work}/x --bogus)
+  drop_expect(cli_drop_rejects_missing_file 1 "cannot open '.*does_not_exist.obj'"
+              ${_work}/does_not_exist.obj -o ${_work}/x)
+  drop_expect(cli_drop_rejects_broken_obj 1 "broken.obj.*line 4" ${_data}/broken.obj -o ${_work}/x)
+endif()
