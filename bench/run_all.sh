@@ -4,6 +4,9 @@
 # Usage: bench/run_all.sh [--quick|--full] [--out DIR]   (default DIR: docs/results)
 # Sizes: --quick is a smoke run (minutes); the default finishes in under 15
 # minutes on 2 cores; --full goes up to 1M vertices.
+# bench_soak (memory and finiteness over long runs) runs its full soak (1000
+# ARAP solves at 100k vertices, 10^5 steps per shape-matching integrator, about
+# 10 minutes) only with --full; --quick and the default run its quick soak.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 size=""
@@ -12,6 +15,7 @@ while (($#)); do
   case "$1" in
     --quick|--full) size=$1 ;;
     --out) out=$2; shift ;;
+    -h|--help) sed -n '2,/^set /{/^#/s/^# \{0,1\}//p}' "$0"; exit 0 ;;
     *) echo "usage: bench/run_all.sh [--quick|--full] [--out DIR]" >&2; exit 2 ;;
   esac
   shift
@@ -24,8 +28,10 @@ cmake --build "$build" --parallel "$(nproc)"
 start=$(date +%s)
 for exe in "$build"/bench/bench_*; do
   [ -x "$exe" ] || continue
-  echo "[bench] $(basename "$exe") $size" >&2
-  "$exe" $size --out "$out"
+  args=$size
+  if [ "$(basename "$exe")" = bench_soak ] && [ "$size" != --full ]; then args=--quick; fi
+  echo "[bench] $(basename "$exe") $args" >&2
+  "$exe" $args --out "$out"
 done
 # Peers: python3 with PyPI libigl (pip install libigl). Skipped with a note if absent.
 if python3 -c "import igl" 2>/dev/null; then
