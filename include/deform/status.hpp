@@ -36,20 +36,33 @@ inline const char* to_string(StatusCode code) noexcept {
 /// face index, cluster, ...). A default-constructed Status is Ok.
 class Status {
  public:
+  /// Ok, with no message.
   Status() = default;
+  /// `code` with a message naming the problem.
   Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
+  /// Ok (the same as Status()).
   static Status Ok() { return Status(); }
+  /// InvalidInput: the caller's data violates a precondition.
   static Status invalid_input(std::string m) { return {StatusCode::InvalidInput, std::move(m)}; }
+  /// IoError: a file could not be opened, read or written.
   static Status io_error(std::string m) { return {StatusCode::IoError, std::move(m)}; }
+  /// NumericalIssue: a factorization failed or a value became non-finite.
   static Status numerical_issue(std::string m) { return {StatusCode::NumericalIssue, std::move(m)}; }
+  /// NotConverged: an iteration cap was hit before the tolerance.
   static Status not_converged(std::string m) { return {StatusCode::NotConverged, std::move(m)}; }
+  /// NotInitialized: used before a successful compute().
   static Status not_initialized(std::string m) { return {StatusCode::NotInitialized, std::move(m)}; }
+  /// OutOfMemory: an allocation failed.
   static Status out_of_memory(std::string m) { return {StatusCode::OutOfMemory, std::move(m)}; }
 
+  /// True when the code is Ok.
   bool ok() const noexcept { return code_ == StatusCode::Ok; }
+  /// Same as ok().
   explicit operator bool() const noexcept { return ok(); }
+  /// What kind of problem, or Ok.
   StatusCode code() const noexcept { return code_; }
+  /// The problem in words (empty when Ok).
   const std::string& message() const noexcept { return message_; }
 
   /// "Ok" or "InvalidInput: <message>".
