@@ -33,11 +33,13 @@
 
 namespace deform {
 
+/// How ShapeMatching::step advances the particles.
 enum class ShapeMatchingIntegrator {
   Explicit,  ///< Mueller et al. 2005, Eq. 3-4: one goal projection per step
   Implicit   ///< local/global minimisation of the incremental potential (PD)
 };
 
+/// Which deformations the cluster goals allow.
 enum class ShapeMatchingMode {
   Rigid,     ///< goals from the rotation only (Mueller et al. 2005, Sec. 3)
   Linear,    ///< beta A + (1 - beta) R, A volume-normalised (Sec. 4.2)
@@ -55,6 +57,7 @@ enum class ExplicitGoals {
   Predicted
 };
 
+/// Acceleration of the implicit local/global iterations.
 enum class ShapeMatchingAcceleration {
   None,      ///< plain local/global iterations
   Chebyshev  ///< Chebyshev semi-iterative acceleration (Wang 2015, Eq. 8-9)
@@ -66,6 +69,7 @@ struct ContactPlane {
   double offset = 0.0;                            ///< default: through the origin
 };
 
+/// Settings of ShapeMatching (compute, set_options); every field has its default.
 struct ShapeMatchingOptions {
   /// default Explicit
   ShapeMatchingIntegrator integrator = ShapeMatchingIntegrator::Explicit;
@@ -112,20 +116,24 @@ struct StepResult {
   int awake_particles = 0;  ///< particles integrated this step (sleeping off: all)
 };
 
+/// Particles with overlapping shape-matching clusters, stepped explicitly
+/// (Mueller et al. 2005) or implicitly (Bouaziz et al. 2014). Scalar: float or
+/// double positions; Dim 2 or 3. compute() returns *this, info() its Status.
 template <class Scalar, int Dim>
 class ShapeMatching {
   static_assert(Dim == 2 || Dim == 3, "ShapeMatching: Dim must be 2 or 3");
   static constexpr int QD = detail::quadratic_terms<Dim>();
 
  public:
-  using Vec = Eigen::Matrix<Scalar, Dim, 1>;
-  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
-  using QVec = Eigen::Matrix<Scalar, QD, 1>;
-  using QMat = Eigen::Matrix<Scalar, Dim, QD>;
-  using QQMat = Eigen::Matrix<Scalar, QD, QD>;
+  using Vec = Eigen::Matrix<Scalar, Dim, 1>;    ///< a point or vector
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;  ///< a rotation or linear map
+  using QVec = Eigen::Matrix<Scalar, QD, 1>;    ///< quadratic terms of a point (Mueller et al. 2005, Sec. 4.3)
+  using QMat = Eigen::Matrix<Scalar, Dim, QD>;  ///< quadratic goal map [A Q M]
+  using QQMat = Eigen::Matrix<Scalar, QD, QD>;  ///< quadratic moment matrix
   /// #P by Dim, row-major (each particle's coordinates are contiguous).
   using PointMatrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Dim, Eigen::RowMajor>;
 
+  /// Empty; info() is NotInitialized until compute() succeeds.
   ShapeMatching() = default;
 
   /// rest_positions: #P by Dim; masses: #P (> 0, finite); clusters: particle
@@ -180,6 +188,7 @@ class ShapeMatching {
     return lattice_.enabled() && opt_.mode != ShapeMatchingMode::Quadratic;
   }
 
+  /// Outcome of the last compute() or compute_lattice().
   const Status& info() const noexcept { return info_; }
 
   /// Advances by dt > 0 seconds.
@@ -207,14 +216,19 @@ class ShapeMatching {
       return Status::Ok();
     });
   }
+  /// The options in use.
   const ShapeMatchingOptions& options() const noexcept { return opt_; }
 
+  /// #P (0 before compute).
   int num_particles() const noexcept { return n_; }
+  /// Number of clusters (0 before compute).
   int num_clusters() const noexcept { return static_cast<int>(offset_.size()) - 1; }
 
   /// #P by Dim.
   const PointMatrix& positions() const noexcept { return x_; }
+  /// #P by Dim, per second.
   const PointMatrix& velocities() const noexcept { return v_; }
+  /// #P by Dim, as given to compute().
   const PointMatrix& rest_positions() const noexcept { return x0_; }
 
   /// P: #P by Dim, finite. Wakes every particle. Pinned particles keep their
@@ -223,6 +237,7 @@ class ShapeMatching {
   Status set_positions(const Eigen::MatrixBase<Derived>& P) noexcept {
     return set_state(P, x_, "positions");
   }
+  /// V: #P by Dim, finite. Wakes every particle; pinned particles stay at rest.
   template <class Derived>
   Status set_velocities(const Eigen::MatrixBase<Derived>& V) noexcept {
     return set_state(V, v_, "velocities");
@@ -235,6 +250,7 @@ class ShapeMatching {
     if (!initialized_ || i < 0 || i >= n_) return bad_index(i);
     return pin(i, Vec(x_.row(i).transpose()));
   }
+  /// Holds particle i at `target` (finite).
   Status pin(int i, const Vec& target) noexcept {
     if (!initialized_ || i < 0 || i >= n_) return bad_index(i);
     if (!target.allFinite()) return Status::invalid_input("pin: target of particle " + std::to_string(i) + " is not finite");
@@ -246,6 +262,7 @@ class ShapeMatching {
     wake_all();
     return Status::Ok();
   }
+  /// Lets particle i move again.
   Status unpin(int i) noexcept {
     if (!initialized_ || i < 0 || i >= n_) return bad_index(i);
     if (pinned_[i]) factor_dirty_ = true;
@@ -253,11 +270,14 @@ class ShapeMatching {
     wake_all();
     return Status::Ok();
   }
+  /// Lets every particle move.
   void unpin_all() noexcept {
     for (int i = 0; i < n_; ++i) factor_dirty_ |= pinned_[i] != 0, pinned_[i] = 0;
     wake_all();
   }
+  /// False for an index out of range.
   bool is_pinned(int i) const noexcept { return i >= 0 && i < n_ && pinned_[i]; }
+  /// True when sleeping skipped particle i (false out of range).
   bool is_asleep(int i) const noexcept { return i >= 0 && i < n_ && asleep_[i]; }
 
   /// Factors the implicit system for dt now (otherwise the first step does).
