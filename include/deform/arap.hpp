@@ -57,6 +57,7 @@ enum class ArapAcceleration {
   Anderson  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
 };
 
+/// Settings of ArapSolver::compute (and of its solves); every field has its default.
 struct ArapOptions {
   /// Energy; default SpokesAndRims (as libigl for triangle meshes in 3D).
   ArapEnergy energy = ArapEnergy::SpokesAndRims;
@@ -146,8 +147,8 @@ class ArapSolver {
   static_assert(Dim == 2 || Dim == 3, "ArapSolver: Dim is 2 or 3");
 
  public:
-  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
-  using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;  ///< a rotation
+  using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;  ///< positions, #V by Dim
 
   ArapSolver() = default;
 
@@ -207,11 +208,13 @@ class ArapSolver {
   int factorizations() const { return model_.llt.factorizations(); }
   /// Unknowns of the global step (free vertices) and rotation cells.
   int free_vertices() const { return model_.n_free; }
+  /// Rotation cells of the local step (one rotation each).
   int cells() const { return model_.op.n_cells; }
   /// Size of the factored system (free + fixed vertices of the problem).
   int system_size() const { return model_.op.n; }
   /// Degenerate simplices skipped by the last successful compute().
   int degenerate_simplices() const { return model_.degenerate; }
+  /// True when CHOLMOD chose (or was set to) a supernodal factor.
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
   /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
   /// on the last right-hand side, the floor of an iteration's cost.
