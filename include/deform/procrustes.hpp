@@ -314,6 +314,7 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(const
   return fit_rigid(A, B, Eigen::Matrix<typename DerivedA::Scalar, Eigen::Dynamic, 1>(), opt);
 }
 
+/// Weighted fit with only the rotation method chosen (w: #points weights).
 template <class DerivedA, class DerivedB, class DerivedW>
 RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(const Eigen::MatrixBase<DerivedA>& A,
                                                                           const Eigen::MatrixBase<DerivedB>& B,
