@@ -97,3 +97,6 @@ if(DEFORM_BUILD_EXAMPLES)
   add_subdirectory(examples)
   add_subdirectory(apps)
 endif()
+
+# --- API reference (Doxygen): target deform_docs, ctest api_docs_complete --------
+include(DeformDocs)
