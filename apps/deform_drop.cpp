@@ -42,6 +42,9 @@ const char* kUsage =
     "  --drop-height H   start height of the lowest vertex above the ground (default 0.5)\n"
     "  --stiffness S     0..1, fraction of the goal offset applied per step (default 0.5);\n"
     "                    implicit: k = S / (1 - S) / dt^2, S capped at 0.999\n"
+    "  --integrator I    explicit (default) or implicit (one CHOLMOD factor, 10 local/global\n"
+    "                    iterations a step); lattice clusters couple every particle to its\n"
+    "                    neighbours' cells, which makes the factor dense: prefer kring there\n"
     "  --mode M          rigid (default), linear or quadratic goals; --beta B blend (0.5)\n"
     "  --clusters C      lattice (default): one cluster per occupied cell of a lattice with\n"
     "                    spacing --spacing (0.1), holding the cells within --half-width (1);\n"
@@ -232,5 +235,8 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "%d frames, %d particles, %d clusters, %lld steps, %.4f ms per step; wrote %s/frame_0000.obj.. (total %.3f s)\n",
                cli.frames, sim.num_particles(), sim.num_clusters(), steps,
                steps ? 1e3 * step_seconds / double(steps) : 0.0, cli.output.c_str(), cli::seconds_since(t0));
+  if (cli.implicit)  // the factor's size explains the cost of a step
+    std::fprintf(stderr, "implicit: %d factorization(s), %.3g nonzeros in L\n", sim.factorizations(),
+                 sim.factor_nonzeros());
   return 0;
 }
