@@ -3,10 +3,9 @@
 #   api_docs_complete  ctest: fails when doxygen finds an undocumented public
 #                      entity in include/deform (detail/ and detail:: are internal)
 find_package(Doxygen QUIET)
+set(_deform_docs_default OFF)
 if(DEFORM_TOP_LEVEL AND DOXYGEN_FOUND)
   set(_deform_docs_default ON)
-else()
-  set(_deform_docs_default OFF)
 endif()
 option(DEFORM_BUILD_DOCS "Build the Doxygen API reference (target deform_docs)" ${_deform_docs_default})
 if(NOT DEFORM_BUILD_DOCS)
