@@ -29,12 +29,13 @@ if(DEFORM_BUILD_TESTS)
   set(_frames ${_work}/drop_frames)
   add_test(NAME cli_drop_help COMMAND deform-drop --help)
   set_tests_properties(cli_drop_help PROPERTIES PASS_REGULAR_EXPRESSION "usage: deform-drop")
-  # Drops the quad cube onto the ground; progress on, so the per-frame line runs.
+  # Drops the quad cube onto the ground (0.1 diagonals = 0.1732 below it); progress
+  # on, so the per-frame line runs; by frame 11 the cube rests on the ground.
   add_test(NAME cli_drop_cube
     COMMAND deform-drop ${_data}/cube.obj -o ${_frames} --frames 12 --substeps 2 --drop-height 0.1
             --ground --stiffness 0.8)
   set_tests_properties(cli_drop_cube PROPERTIES ENVIRONMENT DEFORM_PROGRESS=1 FIXTURES_SETUP drop_frames
-    PASS_REGULAR_EXPRESSION "frame +11 +t 0.183 s.*12 frames, 56 particles, [0-9]+ clusters, 22 steps")
+    PASS_REGULAR_EXPRESSION "frame +11 +t 0.183 s [^\n]*lowest y -0.1732\n.*12 frames, 56 particles, [0-9]+ clusters, 22 steps")
   # The last frame parses (read back by the tool itself) with the input's counts.
   add_test(NAME cli_drop_frame_parses COMMAND deform-drop ${_frames}/frame_0011.obj -o ${_work}/drop_reread --frames 1)
   set_tests_properties(cli_drop_frame_parses PROPERTIES FIXTURES_REQUIRED drop_frames
