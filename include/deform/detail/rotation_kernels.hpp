@@ -88,16 +88,22 @@ constexpr double kQcpStepTol = 1e-8;   ///< first try: stop after a step below t
                                        ///< quadratic convergence leaves ~1e-14
 constexpr double kQcpStepTol2 = 1e-13; ///< second try (certificate failed): run to rounding
 constexpr int kQcpMaxIter = 16;        ///< cap per try: clustered roots converge linearly
+/// Float batches round the result to float (relative error ~6e-8), so their
+/// double lanes stop Newton after a relative step below 1e-5 (quadratic
+/// convergence leaves ~1e-10) and certify to 1e-8 |M|_F; failing lanes still
+/// get the full double path.
+constexpr double kQcpStepTolFloat = 1e-5;
+constexpr double kQcpCertTolFloat = 1e-8;
 
 /// Unchecked QCP on a scaled M (max |M_ij| ~ 1). Returns true when certified.
 inline bool rotation_qcp_scaled(const Mat3d& Ms, Mat3d& R, int* iterations = nullptr) {
   double m[9];
   to_row_major(Ms, m);
   QcpLanes<double> out;
-  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol2, out);
+  const bool ok = qcp_kernel(m, kQcpMaxIter, kQcpStepTol2, kQcpCertTol, out);
   R = from_row_major(out.r);
   if (iterations) *iterations = out.iterations;
-  return vabs(out.subopt) <= kQcpCertTol * out.fro;
+  return ok;
 }
 
 /// Special inputs shared by every 3D/2D method: NaN/Inf and zero give identity.
@@ -153,12 +159,12 @@ inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
     for (double& v : m) v *= sc;
   }
   QcpLanes<double> out;
-  qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol, out);
-  if (!(vabs(out.subopt) <= kQcpCertTol * out.fro)) {  // second try from where Newton stopped
+  bool ok = qcp_kernel(m, kQcpMaxIter, kQcpStepTol, kQcpCertTol, out);
+  if (!ok) {  // second try from where Newton stopped
     const double restart = out.lambda;
-    qcp_kernel<double>(m, kQcpMaxIter, kQcpStepTol2, out, &restart);
+    ok = qcp_kernel(m, kQcpMaxIter, kQcpStepTol2, kQcpCertTol, out, &restart);
   }
-  if (vabs(out.subopt) <= kQcpCertTol * out.fro) {
+  if (ok) {
     path = RotationPath::Fast;
     return from_row_major(out.r);
   }

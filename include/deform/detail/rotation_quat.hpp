@@ -9,8 +9,10 @@
 
 #if defined(__GNUC__) || defined(__clang__)
 #define DEFORM_ROTATION_INLINE inline __attribute__((always_inline))
+#define DEFORM_ROTATION_NOINLINE inline __attribute__((noinline))
 #else
 #define DEFORM_ROTATION_INLINE inline
+#define DEFORM_ROTATION_NOINLINE inline
 #endif
 
 namespace deform::detail {
@@ -21,6 +23,10 @@ inline bool any_of(bool m) { return m; }
 inline double vmax(double a, double b) { return a > b ? a : b; }
 inline double vabs(double a) { return std::fabs(a); }
 inline double vsqrt(double a) { return std::sqrt(a); }
+inline bool all_of(bool m) { return m; }
+/// sqrt(a) for a >= 0, never below it by more than rounding (SIMD lanes may
+/// return an approximation from above; callers only need an upper bound).
+inline double vsqrt_up(double a) { return std::sqrt(a); }
 
 /// Horn's 4x4 matrix K(M) with tr(R(q)^T M) = q^T K q for unit q = (w, x, y, z)
 /// (Horn 1987, eq. 43 with S = M^T). k = {K00, K01, K02, K03, K11, K12, K13, K22, K23, K33};
@@ -38,6 +44,23 @@ DEFORM_ROTATION_INLINE void horn_matrix(const V (&m)[9], V (&k)[10]) {
   k[7] = m[4] - m[0] - m[8];
   k[8] = m[5] + m[7];
   k[9] = m[8] - m[0] - m[4];
+}
+
+/// Column 0 of adj(A) for the symmetric 4x4 A = K - lambda I: c q0 q when
+/// lambda is a simple eigenvalue with eigenvector q (QCP's choice, Theobald
+/// 2005; Liu et al. 2010). A third of the work of all four columns; poor only
+/// when q0 ~ 0 (rotations by ~pi), which the certificate detects.
+template <class V>
+DEFORM_ROTATION_INLINE void adjugate_column0(const V (&k)[10], V lambda, V (&q)[4]) {
+  const V a01 = k[1], a02 = k[2], a03 = k[3];
+  const V a11 = k[4] - lambda, a12 = k[5], a13 = k[6];
+  const V a22 = k[7] - lambda, a23 = k[8], a33 = k[9] - lambda;
+  const V c5 = a22 * a33 - a23 * a23, c4 = a12 * a33 - a13 * a23, c3 = a12 * a23 - a13 * a22;
+  const V c2 = a02 * a33 - a03 * a23, c1 = a02 * a23 - a03 * a22, c0 = a02 * a13 - a03 * a12;
+  q[0] = a11 * c5 - a12 * c4 + a13 * c3;
+  q[1] = -a01 * c5 + a12 * c2 - a13 * c1;
+  q[2] = a01 * c4 - a11 * c2 + a13 * c0;
+  q[3] = -a01 * c3 + a11 * c1 - a12 * c0;
 }
 
 /// Column of adj(A) for the symmetric 4x4 A = K - lambda I (2x2-minor Laplace
@@ -101,10 +124,14 @@ DEFORM_ROTATION_INLINE V newton_lambda_max(V c2, V c1, V c0, V lambda0, V step_t
 }
 
 /// Rotation matrix of the (unnormalized) quaternion q = (w, x, y, z), row-major.
+/// |q|^2 <= 1e-300 (an adjugate column that vanished) gives ~the identity
+/// without a division by zero or overflow; the certificate then judges it.
+/// Returns |q|^2.
 template <class V>
-DEFORM_ROTATION_INLINE void quaternion_to_matrix(const V (&q)[4], V (&r)[9]) {
+DEFORM_ROTATION_INLINE V quaternion_to_matrix(const V (&q)[4], V (&r)[9]) {
   const V w = q[0], x = q[1], y = q[2], z = q[3];
-  const V s = V(2) / (w * w + x * x + y * y + z * z);
+  const V n2 = w * w + x * x + y * y + z * z;
+  const V s = V(2) / select(n2 > V(1e-300), n2, V(1));
   const V xs = x * s, ys = y * s, zs = z * s;
   const V wx = w * xs, wy = w * ys, wz = w * zs;
   const V xx = x * xs, xy = x * ys, xz = x * zs;
@@ -118,17 +145,51 @@ DEFORM_ROTATION_INLINE void quaternion_to_matrix(const V (&q)[4], V (&r)[9]) {
   r[6] = xz - wy;
   r[7] = yz + wx;
   r[8] = V(1) - (xx + yy);
+  return n2;
 }
 
 /// Outcome of the quaternion kernel on one lane set.
 template <class V>
 struct QcpLanes {
   V r[9];       ///< rotation, row-major
-  V subopt;     ///< lambda_newton - tr(R^T M): the certificate (<= tol: accept)
-  V fro;        ///< |M|_F of the (scaled) input
+  V subopt;     ///< lambda_newton - tr(R^T M): the certificate (<= tol |M|_F: accept)
   V lambda;     ///< Newton's estimate of lambda_max (an upper bound up to rounding)
   int iterations;
 };
+
+/// |M|_F^2 of a 9-entry matrix (any layout).
+template <class V>
+DEFORM_ROTATION_INLINE V f2_of(const V* m) {
+  return ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
+         ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+}
+
+/// tr(R^T M) for row-major (or both column-major) r, m; tree sums (latency).
+template <class V>
+DEFORM_ROTATION_INLINE V trace_rtm(const V (&r)[9], const V (&m)[9]) {
+  return ((r[0] * m[0] + r[1] * m[1]) + (r[2] * m[2] + r[3] * m[3])) +
+         ((r[4] * m[4] + r[5] * m[5]) + (r[6] * m[6] + r[7] * m[7])) + r[8] * m[8];
+}
+
+/// |q0| / |q| below which the Column0 kernel retries with the best column.
+constexpr double kColumn0MinQ0 = 1e-3;
+
+/// Rotation and certificate from the best-conditioned adjugate column: the
+/// kernel's cold retry for lanes whose column 0 failed (kept out of line).
+template <class V>
+struct QcpColumnRetry {
+  V r[9];
+  V subopt;
+};
+template <class V>
+DEFORM_ROTATION_NOINLINE QcpColumnRetry<V> qcp_best_column(const V (&k)[10], V lambda, const V (&m)[9]) {
+  QcpColumnRetry<V> b;
+  V q[4];
+  adjugate_best_column(k, lambda, q);
+  quaternion_to_matrix(q, b.r);
+  b.subopt = lambda - trace_rtm(b.r, m);
+  return b;
+}
 
 /// QCP kernel on a 3x3 M (row-major, entries of order 1: callers scale by a
 /// power of two first). Characteristic polynomial of K from M's invariants:
@@ -138,43 +199,59 @@ struct QcpLanes {
 /// e2 = s1 s2 + s1 s3 + s2 s3), one fixed-point step N1 = sqrt(|M|^2 + 2 sqrt(|adj|^2 +
 /// 2 |det| N0)) (uses e2^2 = |adj|^2 + 2 |det| nuc; contracts >= 9x since
 /// nuc e2 >= 9 s1 s2 s3), and for det < 0, lambda_max = nuc - 2 s3 <= N1 - 2 |det| / |adj|
-/// (s3 >= |det| / |adj|_F). Then Newton, the eigenvector from adj(K - lambda I),
-/// R(q). The caller accepts a lane when |subopt| <= tol * fro; otherwise it
-/// falls back (clusters of K's top eigenvalues: det M < 0 with s2 ~ s3, rank 1, -I).
-template <class V>
-DEFORM_ROTATION_INLINE void qcp_kernel(const V (&m)[9], int max_iter, V step_tol, QcpLanes<V>& out, const V* restart = nullptr) {
+/// (s3 >= |det| / |adj|_F); every sqrt is taken from above (vsqrt_up), so the
+/// start stays an upper bound. Then Newton, the eigenvector from the
+/// best-conditioned column of adj(K - lambda I), R(q). Column0 (float
+/// batches): column 0 first, a third of the work; its error grows like
+/// 1 / |q0|, invisible after rounding to float while |q0| >= kColumn0MinQ0,
+/// so lanes below that or failing the certificate retry with the best column.
+/// Returns the lanes with |subopt| <= cert_tol |M|_F; the others (clusters of
+/// K's top eigenvalues: det M < 0 with s2 ~ s3, rank 1, -I) need a fallback.
+template <bool Column0 = false, class V>
+DEFORM_ROTATION_INLINE auto qcp_kernel(const V (&m)[9], int max_iter, V step_tol, V cert_tol, QcpLanes<V>& out,
+                                       const V* restart = nullptr) {
   const V a0 = m[4] * m[8] - m[5] * m[7], a1 = m[5] * m[6] - m[3] * m[8], a2 = m[3] * m[7] - m[4] * m[6];
   const V a3 = m[2] * m[7] - m[1] * m[8], a4 = m[0] * m[8] - m[2] * m[6], a5 = m[1] * m[6] - m[0] * m[7];
   const V a6 = m[1] * m[5] - m[2] * m[4], a7 = m[2] * m[3] - m[0] * m[5], a8 = m[0] * m[4] - m[1] * m[3];
   const V det = m[0] * a0 + m[1] * a1 + m[2] * a2;
-  // tree sums: this kernel is latency-bound
-  const V f2 = ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
-               ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+  const V f2 = f2_of(m);  // tree sums: short dependency chains
   const V adj2 = ((a0 * a0 + a1 * a1) + (a2 * a2 + a3 * a3)) + ((a4 * a4 + a5 * a5) + (a6 * a6 + a7 * a7)) + a8 * a8;
-  const V adjn = vsqrt(adj2);
+  const V adjn = vsqrt_up(adj2);
   const V adet = vabs(det);
-  const V n0 = vsqrt(f2 + V(2 * 1.7320508075688772) * adjn);
-  const V n1 = vsqrt(f2 + V(2) * vsqrt(adj2 + V(2) * adet * n0));
-  const V lam0 = restart ? *restart : select(det < V(0), n1 - V(2) * adet / adjn, n1) * V(1 + 1e-15);
+  const V n0 = vsqrt_up(f2 + V(2 * 1.7320508075688772) * adjn);
+  const V n1 = vsqrt_up(f2 + V(2) * vsqrt_up(adj2 + V(2) * adet * n0));
+  // adj M = 0 forces det M = 0: the guard only avoids 0 / 0
+  const V lam0 =
+      restart ? *restart : select(det < V(0), n1 - V(2) * adet / vmax(adjn, V(1e-300)), n1) * V(1 + 1e-15);
   const V c0 = f2 * f2 - V(4) * adj2;
   const V lam = newton_lambda_max(V(-2) * f2, V(-8) * det, c0, lam0, step_tol * lam0, max_iter, out.iterations);
   V k[10];
   horn_matrix(m, k);
   V q[4];
-  adjugate_best_column(k, lam, q);
-  quaternion_to_matrix(q, out.r);
-  const V tr = ((out.r[0] * m[0] + out.r[1] * m[1]) + (out.r[2] * m[2] + out.r[3] * m[3])) +
-               ((out.r[4] * m[4] + out.r[5] * m[5]) + (out.r[6] * m[6] + out.r[7] * m[7])) + out.r[8] * m[8];
-  out.subopt = lam - tr;
   out.lambda = lam;
-  out.fro = vsqrt(f2);
-}
-
-/// |M|_F^2 of a 9-entry matrix (any layout).
-template <class V>
-DEFORM_ROTATION_INLINE V f2_of(const V* m) {
-  return ((m[0] * m[0] + m[1] * m[1]) + (m[2] * m[2] + m[3] * m[3])) +
-         ((m[4] * m[4] + m[5] * m[5]) + (m[6] * m[6] + m[7] * m[7])) + m[8] * m[8];
+  const V bound2 = cert_tol * cert_tol * f2;  // |subopt| <= tol |M|_F without a sqrt
+  if constexpr (!Column0) {
+    adjugate_best_column(k, lam, q);
+    quaternion_to_matrix(q, out.r);
+    out.subopt = lam - trace_rtm(out.r, m);
+    return out.subopt * out.subopt <= bound2;
+  } else {
+    adjugate_column0(k, lam, q);
+    const V n2 = quaternion_to_matrix(q, out.r);
+    out.subopt = lam - trace_rtm(out.r, m);
+    auto ok = (out.subopt * out.subopt <= bound2) & (V(kColumn0MinQ0 * kColumn0MinQ0) * n2 <= q[0] * q[0]);
+    if (!all_of(ok)) {
+      // copies: the cold call takes addresses, which must not pin the hot
+      // path's arrays to memory (GCC then stops keeping them in registers)
+      V kc[10], mc[9];
+      for (int i = 0; i < 10; ++i) kc[i] = k[i];
+      for (int i = 0; i < 9; ++i) mc[i] = m[i];
+      const QcpColumnRetry<V> b = qcp_best_column(kc, lam, mc);
+      for (int i = 0; i < 9; ++i) out.r[i] = select(ok, out.r[i], b.r[i]);
+      out.subopt = select(ok, out.subopt, b.subopt);
+    }
+    return out.subopt * out.subopt <= bound2;
+  }
 }
 
 /// Warm-start kernel: closest rotation R = P R(q) for R_prev = P and M, all

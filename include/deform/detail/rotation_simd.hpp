@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <type_traits>
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
@@ -54,6 +55,15 @@ inline SimdD vabs(SimdD a) {
       _mm512_and_epi64(_mm512_castpd_si512(a.v), _mm512_set1_epi64(0x7fffffffffffffffLL))));
 }
 inline SimdD vsqrt(SimdD a) { return SimdD(_mm512_mask_sqrt_pd(a.v, kAllLanes, a.v)); }
+inline bool all_of(SimdMask m) { return m.m == kAllLanes; }
+/// Upper bound of sqrt(a), a >= 0: c * rsqrt14(c) * (1 + 2^-13) with
+/// c = max(a, 1e-300) (rsqrt14's relative error is below 2^-14; no division
+/// or sqrt unit, no 0 * inf).
+inline SimdD vsqrt_up(SimdD a) {
+  const __m512d c = _mm512_mask_max_pd(a.v, kAllLanes, a.v, _mm512_set1_pd(1e-300));
+  const __m512d r = _mm512_mask_rsqrt14_pd(c, kAllLanes, c);
+  return SimdD(_mm512_mul_pd(_mm512_mul_pd(c, r), _mm512_set1_pd(1 + 1.0 / 8192)));
+}
 /// 2^-(floor(log2 x) + 1) per lane (x > 0 finite), exact power of two.
 inline SimdD pow2_inverse_scale(SimdD x) {
   const __m512d e = _mm512_mask_getexp_pd(x.v, kAllLanes, x.v);
@@ -91,6 +101,8 @@ inline unsigned lane_bits(SimdMask m) { return static_cast<unsigned>(_mm256_move
 inline SimdD vmax(SimdD a, SimdD b) { return SimdD(_mm256_max_pd(a.v, b.v)); }
 inline SimdD vabs(SimdD a) { return SimdD(_mm256_andnot_pd(_mm256_set1_pd(-0.0), a.v)); }
 inline SimdD vsqrt(SimdD a) { return SimdD(_mm256_sqrt_pd(a.v)); }
+inline bool all_of(SimdMask m) { return _mm256_movemask_pd(m.m) == 0xf; }
+inline SimdD vsqrt_up(SimdD a) { return vsqrt(a); }
 /// 2^-(floor(log2 x) + 1) per lane via the exponent bits (as the scalar version).
 inline SimdD pow2_inverse_scale(SimdD x) {
   const __m256i e = _mm256_and_si256(_mm256_srli_epi64(_mm256_castpd_si256(x.v), 52), _mm256_set1_epi64x(0x7ff));
@@ -137,6 +149,8 @@ inline unsigned lane_bits(SimdMask2 m) { return lane_bits(m.a) | (lane_bits(m.b)
 inline SimdD2 vmax(SimdD2 x, SimdD2 y) { return {vmax(x.a, y.a), vmax(x.b, y.b)}; }
 inline SimdD2 vabs(SimdD2 x) { return {vabs(x.a), vabs(x.b)}; }
 inline SimdD2 vsqrt(SimdD2 x) { return {vsqrt(x.a), vsqrt(x.b)}; }
+inline bool all_of(SimdMask2 m) { return all_of(m.a) && all_of(m.b); }
+inline SimdD2 vsqrt_up(SimdD2 x) { return {vsqrt_up(x.a), vsqrt_up(x.b)}; }
 inline SimdD2 pow2_inverse_scale(SimdD2 x) { return {pow2_inverse_scale(x.a), pow2_inverse_scale(x.b)}; }
 #endif
 
@@ -149,42 +163,202 @@ inline void closest_rotations_fast3_scalar(const Eigen::Matrix<Scalar, 3, 3>* M,
 }
 
 #ifdef DEFORM_ROTATION_SIMD
-/// Lane staging: out[k][l] = M[l].data()[k] (column-major entries), widened to double.
-template <int W, class Scalar>
-inline void stage_lanes(const Eigen::Matrix<Scalar, 3, 3>* M, double (&out)[9][W]) {
-  for (int l = 0; l < W; ++l)
-    for (int k = 0; k < 9; ++k) out[k][l] = double(M[l].data()[k]);
+// Lane I/O: W consecutive 3x3 matrices (Eigen storage, 9 scalars each, no
+// padding) <-> 9 lane registers, m[k] lane l = M[l].data()[k], in double. Each
+// matrix's entries 0..7 are one row load/store, transposed in registers; entry
+// 8 goes through a small stack array. No access outside the W matrices.
+#if defined(__AVX512F__)
+/// In-register transpose of 8 rows of 8 doubles (unpack, 2-source permute,
+/// 128-bit shuffle; all-lanes mask forms as above).
+inline void transpose8(__m512d (&r)[8]) {
+  __m512d t[8], u[8];
+  for (int i = 0; i < 4; ++i) {
+    t[2 * i] = _mm512_mask_unpacklo_pd(r[2 * i], kAllLanes, r[2 * i], r[2 * i + 1]);      // even columns of rows 2i, 2i+1
+    t[2 * i + 1] = _mm512_mask_unpackhi_pd(r[2 * i], kAllLanes, r[2 * i], r[2 * i + 1]);  // odd columns
+  }
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  for (int h = 0; h < 2; ++h)      // rows 0-3, rows 4-7
+    for (int o = 0; o < 2; ++o) {  // even / odd columns
+      const __m512d a = t[4 * h + o], b = t[4 * h + 2 + o];
+      u[4 * h + o] = _mm512_permutex2var_pd(a, lo, b);      // columns o, o + 4
+      u[4 * h + 2 + o] = _mm512_permutex2var_pd(a, hi, b);  // columns o + 2, o + 6
+    }
+  for (int c = 0; c < 4; ++c) {
+    r[c] = _mm512_mask_shuffle_f64x2(u[c], kAllLanes, u[c], u[4 + c], 0x44);
+    r[c + 4] = _mm512_mask_shuffle_f64x2(u[c], kAllLanes, u[c], u[4 + c], 0xee);
+  }
+}
+#endif
+/// In-register transpose of 8 rows of 8 floats (AVX: unpack, shuffle, 128-bit permute).
+inline void transpose8(__m256 (&r)[8]) {
+  __m256 t[8], u[8];
+  for (int i = 0; i < 4; ++i) {
+    t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  for (int h = 0; h < 2; ++h)
+    for (int o = 0; o < 2; ++o) {
+      const __m256 a = t[4 * h + o], b = t[4 * h + 2 + o];
+      u[4 * h + 2 * o] = _mm256_shuffle_ps(a, b, _MM_SHUFFLE(1, 0, 1, 0));
+      u[4 * h + 2 * o + 1] = _mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 2, 3, 2));
+    }
+  for (int c = 0; c < 4; ++c) {
+    r[c] = _mm256_permute2f128_ps(u[c], u[4 + c], 0x20);
+    r[c + 4] = _mm256_permute2f128_ps(u[c], u[4 + c], 0x31);
+  }
+}
+/// In-register transpose of 4 rows of 4 doubles.
+inline void transpose4(__m256d (&r)[4]) {
+  const __m256d t0 = _mm256_unpacklo_pd(r[0], r[1]), t1 = _mm256_unpackhi_pd(r[0], r[1]);
+  const __m256d t2 = _mm256_unpacklo_pd(r[2], r[3]), t3 = _mm256_unpackhi_pd(r[2], r[3]);
+  r[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  r[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  r[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  r[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
 }
 
-/// Write-back of a lane group: certified lanes (bits of `ok`) from r, the
-/// others by the scalar cold Fast path on their staged input.
+/// Entry 8 of W matrices in and out (a strided gather is no faster here).
 template <int W, class Scalar>
-inline void commit_lanes(unsigned ok, const double (&r)[9][W], const double (&in)[9][W],
-                         Eigen::Matrix<Scalar, 3, 3>* R) {
+inline SimdD load_entry8(const Scalar* b) {
+  alignas(64) double e[W];
+  for (int l = 0; l < W; ++l) e[l] = double(b[9 * l + 8]);
+  return SimdD::load(e);
+}
+template <int W, class Scalar>
+inline void store_entry8(SimdD v, Scalar* b) {
+  alignas(64) double e[W];
+  v.store(e);
+  for (int l = 0; l < W; ++l) b[9 * l + 8] = Scalar(e[l]);
+}
+
+#if defined(__AVX512F__)
+inline void load_lanes(const double* b, SimdD (&m)[9]) {
+  __m512d r[8];
+  for (int l = 0; l < 8; ++l) r[l] = _mm512_loadu_pd(b + 9 * l);
+  transpose8(r);
+  for (int k = 0; k < 8; ++k) m[k] = SimdD(r[k]);
+  m[8] = load_entry8<8>(b);
+}
+inline void store_lanes(const SimdD (&m)[9], double* b) {
+  __m512d r[8];
+  for (int k = 0; k < 8; ++k) r[k] = m[k].v;
+  transpose8(r);
+  for (int l = 0; l < 8; ++l) _mm512_storeu_pd(b + 9 * l, r[l]);
+  store_entry8<8>(m[8], b);
+}
+inline void load_lanes(const float* b, SimdD (&m)[9]) {
+  __m256 r[8];
+  for (int l = 0; l < 8; ++l) r[l] = _mm256_loadu_ps(b + 9 * l);
+  transpose8(r);
+  for (int k = 0; k < 8; ++k) m[k] = SimdD(_mm512_maskz_cvtps_pd(kAllLanes, r[k]));
+  m[8] = load_entry8<8>(b);
+}
+inline void store_lanes(const SimdD (&m)[9], float* b) {
+  __m256 r[8];
+  for (int k = 0; k < 8; ++k) r[k] = _mm512_maskz_cvtpd_ps(kAllLanes, m[k].v);
+  transpose8(r);
+  for (int l = 0; l < 8; ++l) _mm256_storeu_ps(b + 9 * l, r[l]);
+  store_entry8<8>(m[8], b);
+}
+#else
+inline void load_lanes(const double* b, SimdD (&m)[9]) {
+  for (int h = 0; h < 2; ++h) {  // entries 0-3, 4-7
+    __m256d r[4];
+    for (int l = 0; l < 4; ++l) r[l] = _mm256_loadu_pd(b + 9 * l + 4 * h);
+    transpose4(r);
+    for (int k = 0; k < 4; ++k) m[4 * h + k] = SimdD(r[k]);
+  }
+  m[8] = load_entry8<4>(b);
+}
+inline void store_lanes(const SimdD (&m)[9], double* b) {
+  for (int h = 0; h < 2; ++h) {
+    __m256d r[4];
+    for (int k = 0; k < 4; ++k) r[k] = m[4 * h + k].v;
+    transpose4(r);
+    for (int l = 0; l < 4; ++l) _mm256_storeu_pd(b + 9 * l + 4 * h, r[l]);
+  }
+  store_entry8<4>(m[8], b);
+}
+inline void load_lanes(const float* b, SimdD (&m)[9]) {
+  for (int h = 0; h < 2; ++h) {
+    __m128 r0 = _mm_loadu_ps(b + 4 * h), r1 = _mm_loadu_ps(b + 9 + 4 * h);
+    __m128 r2 = _mm_loadu_ps(b + 18 + 4 * h), r3 = _mm_loadu_ps(b + 27 + 4 * h);
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    m[4 * h] = SimdD(_mm256_cvtps_pd(r0));
+    m[4 * h + 1] = SimdD(_mm256_cvtps_pd(r1));
+    m[4 * h + 2] = SimdD(_mm256_cvtps_pd(r2));
+    m[4 * h + 3] = SimdD(_mm256_cvtps_pd(r3));
+  }
+  m[8] = load_entry8<4>(b);
+}
+inline void store_lanes(const SimdD (&m)[9], float* b) {
+  for (int h = 0; h < 2; ++h) {
+    __m128 r0 = _mm256_cvtpd_ps(m[4 * h].v), r1 = _mm256_cvtpd_ps(m[4 * h + 1].v);
+    __m128 r2 = _mm256_cvtpd_ps(m[4 * h + 2].v), r3 = _mm256_cvtpd_ps(m[4 * h + 3].v);
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    _mm_storeu_ps(b + 4 * h, r0);
+    _mm_storeu_ps(b + 9 + 4 * h, r1);
+    _mm_storeu_ps(b + 18 + 4 * h, r2);
+    _mm_storeu_ps(b + 27 + 4 * h, r3);
+  }
+  store_entry8<4>(m[8], b);
+}
+#endif
+template <class Scalar>
+inline void load_lanes(const Scalar* b, SimdD2 (&m)[9]) {
+  SimdD lo[9], hi[9];
+  load_lanes(b, lo);
+  load_lanes(b + 9 * SimdD::width, hi);
+  for (int k = 0; k < 9; ++k) m[k] = SimdD2(lo[k], hi[k]);
+}
+template <class Scalar>
+inline void store_lanes(const SimdD2 (&m)[9], Scalar* b) {
+  SimdD lo[9], hi[9];
+  for (int k = 0; k < 9; ++k) {
+    lo[k] = m[k].a;
+    hi[k] = m[k].b;
+  }
+  store_lanes(lo, b);
+  store_lanes(hi, b + 9 * SimdD::width);
+}
+
+/// Write-back of a lane group: all lanes from r (column-major entries), then
+/// the lanes not in `ok` again by the scalar cold Fast path on their input
+/// `in` (saved first: R may alias M).
+template <class V, class Scalar>
+inline void commit_lanes(unsigned ok, const V (&r)[9], const V (&in)[9], Eigen::Matrix<Scalar, 3, 3>* R) {
+  static_assert(sizeof(Eigen::Matrix<Scalar, 3, 3>) == 9 * sizeof(Scalar), "3x3 matrices must be unpadded");
+  constexpr int W = V::width;
+  if (ok == (1u << W) - 1) {
+    store_lanes(r, R->data());
+    return;
+  }
+  alignas(64) double saved[9][W];
+  for (int k = 0; k < 9; ++k) in[k].store(saved[k]);
+  store_lanes(r, R->data());
   for (int l = 0; l < W; ++l) {
-    if (ok & (1u << l)) {
-      for (int k = 0; k < 9; ++k) R[l].data()[k] = Scalar(r[k][l]);
-    } else {
-      Mat3d Ml;
-      for (int k = 0; k < 9; ++k) Ml.data()[k] = in[k][l];
-      RotationPath path;
-      R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
-    }
+    if (ok & (1u << l)) continue;
+    Mat3d Ml;
+    for (int k = 0; k < 9; ++k) Ml.data()[k] = saved[k][l];
+    RotationPath path;
+    R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
   }
 }
 
 /// One lane group: V::width matrices from M, results to R (may alias M).
+/// Float input uses the float tolerances (kQcpStepTolFloat): the result is
+/// rounded to float anyway.
 template <class V, class Scalar>
 inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
-  constexpr int W = V::width;
-  alignas(64) double in[9][W];
-  stage_lanes<W>(M, in);
-  V m[9];  // row-major for qcp_kernel: m[3 i + j] = M(i, j) = in[i + 3 j]
+  constexpr bool is_float = std::is_same<Scalar, float>::value;
+  V in[9];  // column-major: in[i + 3 j] = M(i, j)
+  load_lanes(M->data(), in);
+  V m[9];  // row-major for qcp_kernel
   V zero(0.0), mx(0.0);
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) {
       const int k = 3 * i + j;
-      m[k] = V::load(in[i + 3 * j]);
+      m[k] = in[i + 3 * j];
       zero = zero + m[k] * V(0.0);
       mx = vmax(mx, vabs(m[k]));
     }
@@ -192,17 +366,18 @@ inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   const auto good = (zero == V(0.0)) & (V(0.0) < mx);
   // as rotation_fast3: no scaling while every lane has max |M| in (1e-30, 1e30)
   const auto in_range = (V(1e-30) < mx) & (mx < V(1e30));
-  if (lane_bits(in_range) != (1u << W) - 1) {
+  if (!all_of(in_range)) {
     const V sc = pow2_inverse_scale(select(good, mx, V(1.0)));
     for (int k = 0; k < 9; ++k) m[k] = select(good, m[k] * sc, V(k % 4 == 0 ? 1.0 : 0.0));
   }
   QcpLanes<V> out;
-  qcp_kernel<V>(m, kQcpMaxIter, V(kQcpStepTol), out);
-  const unsigned ok = lane_bits(good & (vabs(out.subopt) <= V(kQcpCertTol) * out.fro));
-  alignas(64) double r[9][W];
+  const auto cert = qcp_kernel<is_float>(m, kQcpMaxIter, V(is_float ? kQcpStepTolFloat : kQcpStepTol),
+                                  V(is_float ? kQcpCertTolFloat : kQcpCertTol), out);
+  const unsigned ok = lane_bits(good & cert);
+  V r[9];
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) out.r[3 * i + j].store(r[i + 3 * j]);
-  commit_lanes<W>(ok, r, in, R);
+    for (int j = 0; j < 3; ++j) r[i + 3 * j] = out.r[3 * i + j];
+  commit_lanes(ok, r, in, R);
 }
 #endif
 
@@ -237,18 +412,11 @@ inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
 /// may alias M: all is read first). Lanes failing warm_kernel's certificate run cold Fast.
 template <class V, class Scalar>
 inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
-  constexpr int W = V::width;
-  alignas(64) double in[9][W], prev[9][W];  // column-major, as warm_kernel reads
-  stage_lanes<W>(M, in);
-  stage_lanes<W>(R, prev);
-  V m[9], p[9], r[9];
-  for (int k = 0; k < 9; ++k) {
-    m[k] = V::load(in[k]);
-    p[k] = V::load(prev[k]);
-  }
+  V m[9], p[9], r[9];  // column-major, as warm_kernel reads
+  load_lanes(M->data(), m);
+  load_lanes(R->data(), p);
   const unsigned ok = lane_bits(warm_kernel<V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
-  for (int k = 0; k < 9; ++k) r[k].store(prev[k]);
-  commit_lanes<W>(ok, prev, in, R);
+  commit_lanes(ok, r, m, R);
 }
 #endif
 
