@@ -56,7 +56,8 @@ const char* kUsage =
     "  --iterations N    implicit local/global iterations per step (default 10)\n"
     "  --threads T       threads per step (default 1; 0: OpenMP's default); a mesh of a few\n"
     "                    thousand vertices steps in well under a millisecond, too little to share\n" DEFORM_CLI_SELECTION_HELP
-    "Progress lines (per frame) go to stderr when it is a terminal or DEFORM_PROGRESS is set.\n";
+    "A progress line per frame (time, energy: kinetic + elastic + gravity with mean particle mass 1,\n"
+    "max speed, lowest y in input units) goes to stderr when it is a terminal or DEFORM_PROGRESS is set.\n";
 
 struct Cli {
   std::string input, output, pin;
@@ -220,7 +221,8 @@ int main(int argc, char** argv) {
         if (!r.status.ok())
           return cli::failure(prog, "step " + std::to_string(steps) + " (frame " + std::to_string(k) + "): " + r.status.message());
       }
-    frame = (sim.positions() * diag).rowwise() + origin;
+    if (k == 0) frame = V;  // bit-exact start
+    else frame = (sim.positions() * diag).rowwise() + origin;
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04d.obj", k);
     const std::string path = (std::filesystem::path(cli.output) / name).string();
