@@ -18,6 +18,20 @@
 
 namespace {
 
+/// Median time of compute() on a new solver each time (a second compute()
+/// on the same solver with the same problem only updates handles); the
+/// last one is moved into `solver`.
+template <class Solver, class... Args>
+double fresh_compute_time(int reps, Solver& solver, const Args&... args) {
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    Solver fresh;
+    t.push_back(bench::median_time(1, [&] { fresh.compute(args...); }));
+    solver = std::move(fresh);
+  }
+  return bench::median(t);
+}
+
 template <class M>
 void write_bin(const std::string& path, const M& A) {
   const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = A;
@@ -100,7 +114,7 @@ int main(int argc, char** argv) {
         o.max_iterations = K;
         o.tolerance = 0;
         deform::ArapSolver<double, 3> solver;
-        const double pre = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        const double pre = fresh_compute_time(reps, solver, s.V, s.F, s.h, o);
         if (!solver.info().ok()) {
           std::printf("compute failed: %s\n", solver.info().to_string().c_str());
           return 1;
@@ -161,11 +175,18 @@ int main(int argc, char** argv) {
         deform::ArapOptions o;
         o.cholmod_mode = best_mode;
         deform::ArapSolver<double, 3> solver;
-        const double full = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        const double full = fresh_compute_time(reps, solver, s.V, s.F, s.h, o);
+        // compute() with the same mesh and options updates rows of the factor;
+        // alternate so that each timed call changes one handle.
         std::vector<int> more = s.h;
         more.push_back(nV / 2 + 7);
-        const double add = bench::median_time(reps, [&] { solver.compute(s.V, s.F, more, o); });
-        const double remove = bench::median_time(reps, [&] { solver.compute(s.V, s.F, s.h, o); });
+        std::vector<double> add_t, remove_t;
+        for (int r = 0; r < std::max(reps, 3); ++r) {
+          add_t.push_back(bench::median_time(1, [&] { solver.compute(s.V, s.F, more, o); }));
+          remove_t.push_back(bench::median_time(1, [&] { solver.compute(s.V, s.F, s.h, o); }));
+        }
+        const double add = bench::median(add_t), remove = bench::median(remove_t);
+        if (!solver.info().ok() || solver.factorizations() != 1) std::printf("  handles: unexpected refactorization\n");
         handles.row(kind, nV, full, add, remove, add / full, remove / full);
         std::printf("  handles: full compute %.4f s, add one %.4f s (x%.2f), remove one %.4f s (x%.2f)\n", full, add,
                     add / full, remove, remove / full);

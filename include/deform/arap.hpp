@@ -51,6 +51,12 @@ enum class UnhandledComponents {
   KeepInPlace  ///< the component is left out of the problem: its rows of U are not touched
 };
 
+/// Rotations of solve()'s first local step.
+enum class ArapInitialRotations {
+  FromGuess,   ///< fitted to U as passed in, its handle rows included (rest pose: identity; last frame: its rotations)
+  FromTargets  ///< fitted to U with the handles already moved to their targets
+};
+
 /// Fixed-point acceleration of the local-global iteration.
 enum class ArapAcceleration {
   None,     ///< plain local-global (monotone)
@@ -87,6 +93,10 @@ struct ArapOptions {
   std::vector<int> roi;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;
+  /// First local step; default FromGuess. A FromGuess step that would end
+  /// above the initial energy (handles at targets) is redone FromTargets, so
+  /// the energy never rises above it.
+  ArapInitialRotations initial_rotations = ArapInitialRotations::FromGuess;
   /// Progress hook: called after each iteration with (iteration from 1,
   /// energy, seconds since solve() began); return false to stop early.
   /// Default empty (no call).
@@ -159,6 +169,10 @@ class ArapSolver {
   template <class DerivedV, class DerivedF>
   ArapSolver& compute(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
                       const std::vector<int>& handles, const ArapOptions& options = {}) {
+    if (ready_ && same_problem(V, F, options)) {  // only the handles or solve-time options differ
+      info_ = detail::guarded([&] { return change_handles(handles, &options); });
+      return *this;
+    }
     Model trial;
     const Status s = detail::guarded([&] { return build(V, F, handles, options, trial); });
     if (s.ok()) {
@@ -169,7 +183,26 @@ class ArapSolver {
     return *this;
   }
 
-  /// Status of the last compute().
+  /// Changes the handles of the last successful compute() (same mesh and
+  /// options) without refactoring where it can: a vertex that becomes a
+  /// handle deletes its row of the LDL^T factor, one that stops being a
+  /// handle adds its row back (CHOLMOD rowdel / rowadd, Davis & Hager 2005),
+  /// each costing about a triangular solve rather than a factorization.
+  /// Falls back to a full compute() from the stored mesh when the change
+  /// reaches outside the current problem (a component gains its first or
+  /// loses its last anchor) or touches many rows at once. compute() with
+  /// the same V, F and options takes this path by itself. On failure nothing
+  /// changes and info() says why.
+  ArapSolver& update_handles(const std::vector<int>& handles) {
+    if (!ready_) {
+      info_ = Status::not_initialized("ARAP: update_handles() before a successful compute()");
+      return *this;
+    }
+    info_ = detail::guarded([&] { return change_handles(handles, nullptr); });
+    return *this;
+  }
+
+  /// Status of the last compute() or update_handles().
   const Status& info() const { return info_; }
 
   /// handle_positions: #handles by Dim targets (in the order of `handles`).
@@ -205,6 +238,9 @@ class ArapSolver {
 
   /// Numeric factorizations done by the current factor (a test hook).
   int factorizations() const { return model_.llt.factorizations(); }
+  /// Factor rows added or deleted by handle changes since the last full
+  /// factorization (a test and bench hook).
+  int row_updates() const { return model_.llt.row_modifications(); }
   /// Unknowns of the global step (free vertices) and rotation cells.
   int free_vertices() const { return model_.n_free; }
   int cells() const { return model_.op.n_cells; }
@@ -229,18 +265,136 @@ class ArapSolver {
     int degenerate = 0;
     ArapOptions opts;
     std::vector<int> handles;
+    std::vector<int> handle_of;         // per input vertex: index in handles or -1
     std::vector<int> act2glob;          // active -> input vertex
+    std::vector<int> glob2act;          // input vertex -> active index or -1
+    std::vector<int> comp;              // per input vertex: component (good simplices; singletons for the rest)
+    std::vector<int> comp_anchors;      // per component: handles + vertices outside the ROI
+    std::vector<unsigned char> comp_excluded;  // per component: kept in place (no anchor)
+    std::vector<unsigned char> in_problem;     // per input vertex: in the ROI, referenced, not excluded
+    std::vector<double> V_in;           // #V by Dim row-major, as given (for handle changes)
+    std::vector<int> F_in;              // #F by nv row-major
+    std::string note;                   // what compute() skipped, repeated by handle changes
     std::vector<int> handle_act;        // per handle: active index or -1
     std::vector<unsigned char> free;    // per active vertex
     std::vector<double> rest;           // active rest positions, n by Dim row-major
     detail::ArapOperator<Scalar, Dim> op;
     detail::CholmodLLT llt;
     // Per-solve buffers, allocated in compute().
-    std::vector<Scalar> x, g;            // n by Dim, row-major
+    std::vector<Scalar> x, g, x0;        // n by Dim, row-major
     std::vector<double> B, X, bfix;      // n by Dim, column-major
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
     detail::Anderson<Scalar> aa;
   };
+
+  /// handle_of: per vertex, its index in handles or -1.
+  static Status index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of) {
+    using std::to_string;
+    handle_of.assign(static_cast<std::size_t>(n), -1);
+    for (std::size_t h = 0; h < handles.size(); ++h) {
+      const int v = handles[h];
+      if (v < 0 || v >= n)
+        return Status::invalid_input("ARAP: handle " + to_string(h) + " (vertex " + to_string(v) + ") is out of range [0, " + to_string(n) + ")");
+      if (handle_of[v] >= 0)
+        return Status::invalid_input("ARAP: vertex " + to_string(v) + " is repeated: handles " + to_string(handle_of[v]) + " and " + to_string(h));
+      handle_of[v] = static_cast<int>(h);
+    }
+    return Status::Ok();
+  }
+
+  /// Same mesh and the same options that shape the factor as the model.
+  template <class DerivedV, class DerivedF>
+  bool same_problem(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F, const ArapOptions& o) const {
+    const Model& m = model_;
+    const ArapOptions& p = m.opts;
+    if (o.energy != p.energy || o.cholmod_mode != p.cholmod_mode || o.clamp_negative_weights != p.clamp_negative_weights ||
+        o.degenerate_tolerance != p.degenerate_tolerance || o.unhandled_components != p.unhandled_components || o.roi != p.roi)
+      return false;
+    if (V.rows() != m.n_input || V.cols() != Dim || F.cols() != m.nv ||
+        static_cast<std::size_t>(F.rows()) * static_cast<std::size_t>(m.nv) != m.F_in.size())
+      return false;
+    for (Eigen::Index i = 0; i < V.rows(); ++i)
+      for (int d = 0; d < Dim; ++d)
+        if (static_cast<double>(V(i, d)) != m.V_in[static_cast<std::size_t>(i) * Dim + d]) return false;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int c = 0; c < m.nv; ++c)
+        if (F(f, c) != m.F_in[static_cast<std::size_t>(f) * m.nv + c]) return false;
+    return true;
+  }
+
+  /// New handles for the current mesh: row updates of the factor, or a full
+  /// build from the stored mesh when they do not suffice. new_options, if
+  /// given, differ from the model's only in solve-time fields.
+  Status change_handles(const std::vector<int>& handles, const ArapOptions* new_options) {
+    Model& m = model_;
+    const ArapOptions& o = new_options ? *new_options : m.opts;
+    std::vector<int> handle_of;
+    const Status hs = index_handles(handles, m.n_input, handle_of);
+    if (!hs.ok()) return hs;
+    std::vector<int> anchors = m.comp_anchors, deleted, added;
+    bool rebuild = false;
+    for (const int v : handles) {
+      if (m.handle_of[v] >= 0) continue;
+      ++anchors[m.comp[v]];
+      if (m.comp_excluded[m.comp[v]]) rebuild = true;  // a kept-in-place component joins the problem
+      const int a = m.glob2act[v];
+      if (a >= 0 && m.free[a]) deleted.push_back(a);
+    }
+    for (const int v : m.handles) {
+      if (handle_of[v] >= 0) continue;
+      --anchors[m.comp[v]];
+      if (m.in_problem[v]) added.push_back(m.glob2act[v]);
+    }
+    for (const int v : m.handles)
+      if (handle_of[v] < 0 && anchors[m.comp[v]] == 0) rebuild = true;  // compute() reports or excludes it
+    // Each row update costs about a sparse triangular solve; past this many a
+    // factorization is cheaper.
+    const std::size_t max_row_updates = 64 + static_cast<std::size_t>(m.op.n) / 256;
+    if (deleted.size() + added.size() > max_row_updates) rebuild = true;
+    if (rebuild) {
+      using RowMatD = Eigen::Matrix<double, Eigen::Dynamic, Dim, Eigen::RowMajor>;
+      using RowMatI = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+      const Eigen::Map<const RowMatD> V(m.V_in.data(), m.n_input, Dim);
+      const Eigen::Map<const RowMatI> F(m.F_in.data(), static_cast<Eigen::Index>(m.F_in.size() / m.nv), m.nv);
+      Model trial;
+      const Status s = build(V, F, handles, o, trial);
+      if (s.ok()) std::swap(model_, trial);
+      return s;
+    }
+    // Everything that can throw happens before the factor changes.
+    std::vector<unsigned char> free_now = m.free;
+    for (const int a : deleted) free_now[a] = 0;
+    std::vector<int> new_handles = handles, new_handle_act(handles.size());
+    for (std::size_t h = 0; h < handles.size(); ++h) new_handle_act[h] = m.glob2act[handles[h]];
+    ArapOptions new_opts = o;
+    const bool reinit_aa = new_options && o.acceleration == ArapAcceleration::Anderson &&
+                           (m.opts.acceleration != o.acceleration || m.opts.anderson_window != o.anderson_window);
+    detail::Anderson<Scalar> new_aa;
+    if (reinit_aa) new_aa.init(static_cast<Eigen::Index>(m.x.size()), o.anderson_window);
+    const auto& L = m.op.L;
+    auto column = [&](int i, std::vector<int>& rows, std::vector<double>& values) {
+      for (int t = L.ptr[i]; t < L.ptr[i + 1]; ++t) {
+        const int j = L.idx[t];
+        if (j == i || free_now[j]) rows.push_back(j), values.push_back(m.op.L_val[t]);
+      }
+      free_now[i] = 1;
+    };
+    if (!deleted.empty() || !added.empty()) {
+      const Status s = m.llt.modify_rows(deleted, added, column);
+      if (!s.ok()) return Status(s.code(), "ARAP: " + s.message());
+    }
+    // Commit: swaps only.
+    m.free.swap(free_now);
+    m.n_free += static_cast<int>(added.size()) - static_cast<int>(deleted.size());
+    m.handles.swap(new_handles);
+    m.handle_of.swap(handle_of);
+    m.handle_act.swap(new_handle_act);
+    m.comp_anchors.swap(anchors);
+    std::swap(m.opts, new_opts);
+    m.threads = detail::arap_thread_count(m.opts);
+    if (reinit_aa) std::swap(m.aa, new_aa);
+    return Status(StatusCode::Ok, m.note);
+  }
 
   template <class DerivedV, class DerivedF>
   static Status build(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
@@ -270,15 +424,9 @@ class ArapSolver {
                                        " is out of range [0, " + to_string(n) + ")");
         S[s * nv + c] = static_cast<int>(idx);
       }
-    std::vector<int> handle_of(static_cast<std::size_t>(n), -1);
-    for (std::size_t h = 0; h < handles.size(); ++h) {
-      const int v = handles[h];
-      if (v < 0 || v >= n)
-        return Status::invalid_input("ARAP: handle " + to_string(h) + " (vertex " + to_string(v) + ") is out of range [0, " + to_string(n) + ")");
-      if (handle_of[v] >= 0)
-        return Status::invalid_input("ARAP: vertex " + to_string(v) + " is repeated: handles " + to_string(handle_of[v]) + " and " + to_string(h));
-      handle_of[v] = static_cast<int>(h);
-    }
+    std::vector<int> handle_of;
+    const Status hs = index_handles(handles, n, handle_of);
+    if (!hs.ok()) return hs;
     std::vector<unsigned char> in_roi(static_cast<std::size_t>(n), o.roi.empty() ? 1 : 0);
     for (std::size_t r = 0; r < o.roi.size(); ++r) {
       const int v = o.roi[r];
@@ -324,18 +472,17 @@ class ArapSolver {
       referenced[v] = comp[v] >= 0;
       if (comp[v] < 0) comp[v] = ncomp++;
     }
-    std::vector<int> comp_size(ncomp, 0), comp_first(ncomp, -1);
-    std::vector<unsigned char> comp_anchored(ncomp, 0);
+    std::vector<int> comp_size(ncomp, 0), comp_first(ncomp, -1), comp_anchors(ncomp, 0);
     for (int v = 0; v < n; ++v) {
       const int c = comp[v];
       if (comp_first[c] < 0) comp_first[c] = v;
       ++comp_size[c];
-      if (handle_of[v] >= 0 || !in_roi[v]) comp_anchored[c] = 1;
+      comp_anchors[c] += handle_of[v] >= 0 || !in_roi[v];
     }
     std::vector<unsigned char> excluded(ncomp, 0);
     int n_excluded = 0;
     for (int c = 0; c < ncomp; ++c) {
-      if (comp_anchored[c]) continue;
+      if (comp_anchors[c]) continue;
       if (o.unhandled_components == UnhandledComponents::KeepInPlace) {
         excluded[c] = 1;
         ++n_excluded;
@@ -356,18 +503,20 @@ class ArapSolver {
     const detail::CellModel model = o.energy == ArapEnergy::Spokes          ? detail::CellModel::Spokes
                                     : o.energy == ArapEnergy::SpokesAndRims ? detail::CellModel::SpokesAndRims
                                                                              : detail::CellModel::Elements;
-    std::vector<unsigned char> is_free(static_cast<std::size_t>(n), 0), near(static_cast<std::size_t>(n), 0);
-    for (int v = 0; v < n; ++v) is_free[v] = in_roi[v] && handle_of[v] < 0 && !excluded[comp[v]] && referenced[v];
+    // Cells are chosen from the problem's vertices, handles included, so that
+    // they do not depend on the handle set (handle changes keep them).
+    std::vector<unsigned char> in_problem(static_cast<std::size_t>(n), 0), near(static_cast<std::size_t>(n), 0);
+    for (int v = 0; v < n; ++v) in_problem[v] = in_roi[v] && !excluded[comp[v]] && referenced[v];
     auto touches = [&](const std::vector<unsigned char>& flag, std::size_t s) {
       for (int c = 0; c < nv; ++c)
         if (flag[Sg[s * nv + c]]) return true;
       return false;
     };
     if (model == detail::CellModel::Elements) {
-      near = is_free;
-    } else {  // a vertex cell matters if it touches a free vertex
+      near = in_problem;
+    } else {  // a vertex cell matters if it touches a vertex of the problem
       for (std::size_t s = 0; s < nsg; ++s)
-        if (touches(is_free, s))
+        if (touches(in_problem, s))
           for (int c = 0; c < nv; ++c) near[Sg[s * nv + c]] = 1;
     }
     std::vector<int> glob2act(static_cast<std::size_t>(n), -1);
@@ -393,8 +542,8 @@ class ArapSolver {
     for (int i = 0; i < na; ++i) {
       const int v = m.act2glob[i];
       for (int d = 0; d < Dim; ++d) m.rest[i * Dim + d] = static_cast<double>(V(v, d));
-      m.free[i] = is_free[v];
-      m.n_free += is_free[v];
+      m.free[i] = in_problem[v] && handle_of[v] < 0;
+      m.n_free += m.free[i];
     }
     m.handle_act.resize(handles.size());
     for (std::size_t h = 0; h < handles.size(); ++h) m.handle_act[h] = glob2act[handles[h]];
@@ -436,10 +585,21 @@ class ArapSolver {
     m.nv = nv;
     m.opts = o;
     m.handles = handles;
+    m.handle_of = std::move(handle_of);
+    m.glob2act = std::move(glob2act);
+    m.comp.assign(comp.data(), comp.data() + n);
+    m.comp_anchors = std::move(comp_anchors);
+    m.comp_excluded = std::move(excluded);
+    m.in_problem = std::move(in_problem);
+    m.V_in.resize(static_cast<std::size_t>(n) * Dim);
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
+    m.F_in = std::move(S);
     m.threads = detail::arap_thread_count(o);
     m.degenerate = degenerate;
     const std::size_t nd = static_cast<std::size_t>(na) * Dim;
     m.x.assign(nd, Scalar(0));
+    m.x0.assign(nd, Scalar(0));
     m.g.assign(nd, Scalar(0));
     m.B.assign(nd, 0.0);
     m.X.assign(nd, 0.0);
@@ -462,6 +622,7 @@ class ArapSolver {
       if (!note.empty()) note += "; ";
       note += "kept " + to_string(n_excluded) + " components without handles in place";
     }
+    m.note = note;
     return Status(StatusCode::Ok, note);
   }
 
@@ -547,18 +708,48 @@ class ArapSolver {
     const auto t0 = std::chrono::steady_clock::now();
     double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
     res.initial_energy = E;
+    // FromGuess: the first local step sees U as passed in, handle rows too
+    // (g is scratch until the first global step).
+    bool guess_start = false;
+    if (n > 0 && m.opts.initial_rotations == ArapInitialRotations::FromGuess) {
+      std::copy(m.x.begin(), m.x.end(), m.g.begin());
+      bool finite = true;
+      for (Eigen::Index h = 0; h < nh; ++h) {
+        const int a = m.handle_act[h];
+        if (a < 0) continue;
+        for (int d = 0; d < Dim; ++d) {
+          const Scalar u = static_cast<Scalar>(U(m.handles[h], d));
+          finite = finite && std::isfinite(static_cast<double>(u));
+          guess_start = guess_start || u != m.x[a * Dim + d];
+          m.g[a * Dim + d] = u;
+        }
+      }
+      guess_start = guess_start && finite;
+      if (guess_start) {
+        std::copy(m.x.begin(), m.x.end(), m.x0.begin());
+        evaluate(m.g.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      }
+    }
     bool rejected_last = false;
     const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
     for (int it = 0; it < m.opts.max_iterations && n > 0; ++it) {
       Status s = global_step();
       if (!s.ok()) return s;
-      if (aa) {
+      const bool first_from_guess = guess_start && it == 0;
+      if (aa && !first_from_guess) {
         m.aa.step(m.g.data(), m.x.data());
       } else {
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
       }
       double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
-      if (aa && !(En <= E)) {  // safeguard: plain step G(x) never raises E
+      if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
+        std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
+        evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+        s = global_step();
+        if (!s.ok()) return s;
+        std::copy(m.g.begin(), m.g.end(), m.x.begin());
+        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
         ++res.rejected_accelerations;
         if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
         rejected_last = true;

@@ -141,7 +141,10 @@ TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, sam
   o.tolerance = 0;
   ArapSolver<double, 3> local;
   REQUIRE(local.compute(V, F, h, o).info().ok());
-  CHECK(local.system_size() < V.rows() / 2);
+  // Unknowns: the ROI less its handles; the system adds only the rings of
+  // fixed vertices whose cells reach them.
+  CHECK(local.free_vertices() == static_cast<int>(roi.size() - h.size()));
+  CHECK(local.system_size() < 0.6 * static_cast<double>(V.rows()));
   Eigen::MatrixXd U = V;
   const auto r = local.solve(P, U);
   REQUIRE(r.status.ok());

@@ -11,9 +11,12 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "deform/status.hpp"
 
@@ -55,6 +58,7 @@ class CholmodLLT {
     std::swap(n_, other.n_);
     std::swap(factorizations_, other.factorizations_);
     std::swap(analyses_, other.analyses_);
+    std::swap(row_modifications_, other.row_modifications_);
     std::swap(mode_, other.mode_);
     std::swap(numeric_ok_, other.numeric_ok_);
   }
@@ -144,11 +148,94 @@ class CholmodLLT {
     return solve(B.data(), X.data(), B.cols());
   }
 
+  /// Low-rank row modifications of the factor (CHOLMOD Modify; Davis & Hager,
+  /// "Row modifications of a sparse Cholesky factorization", SIMAX 2005).
+  /// First each row/column in `deleted` becomes that of the identity; then,
+  /// in order, each row/column i in `added` (currently an identity one) takes
+  /// the values `column(i, rows, values)` writes: all nonzeros of column i of
+  /// the new matrix, both triangles, unpermuted row indices. Indices are rows
+  /// of A, not of the permuted factor. Converts the factor to a simplicial
+  /// LDL^T the first time. All or nothing: on failure the factor is as before.
+  template <class Column>
+  Status modify_rows(const std::vector<int>& deleted, const std::vector<int>& added, Column&& column) {
+    if (!ready()) return Status::not_initialized("CHOLMOD: row update before a successful factorize");
+    cholmod_factor* backup = cholmod_copy_factor(factor_, &common_);
+    if (!backup) return failure("CHOLMOD: no memory to back up the factor");
+    Status s;
+    try {
+      s = apply_row_modifications(deleted, added, column);
+    } catch (...) {  // keep the backup's ownership here, whatever the callback throws
+      s = Status(StatusCode::OutOfMemory, "CHOLMOD: row update failed (exception)");
+    }
+    if (!s.ok()) {
+      cholmod_free_factor(&factor_, &common_);
+      factor_ = backup;
+      return s;
+    }
+    cholmod_free_factor(&backup, &common_);
+    row_modifications_ += static_cast<int>(deleted.size() + added.size());
+    return Status::Ok();
+  }
+  /// Rows added or deleted by modify_rows() so far (a test and bench hook).
+  int row_modifications() const noexcept { return row_modifications_; }
+
   /// Advanced use (row updates): the raw factor and common.
   cholmod_factor* factor() noexcept { return factor_; }
   cholmod_common* common() noexcept { return &common_; }
 
  private:
+  template <class Column>
+  Status apply_row_modifications(const std::vector<int>& deleted, const std::vector<int>& added, Column& column) {
+    if (factor_->is_super || factor_->is_ll) {
+      // rowadd/rowdel work on a simplicial LDL^T; unpacked leaves room for fill.
+      if (!cholmod_change_factor(CHOLMOD_REAL, 0, 0, 0, 0, factor_, &common_) || common_.status < CHOLMOD_OK)
+        return failure("CHOLMOD: conversion to LDL^T for row updates failed");
+    }
+    const int* perm = static_cast<const int*>(factor_->Perm);
+    std::vector<int> pinv(static_cast<std::size_t>(n_));
+    for (Eigen::Index k = 0; k < n_; ++k) pinv[perm ? perm[k] : k] = static_cast<int>(k);
+    for (const int i : deleted) {
+      if (i < 0 || i >= n_) return Status::invalid_input("CHOLMOD: row " + std::to_string(i) + " out of range");
+      if (!cholmod_rowdel(static_cast<size_t>(pinv[i]), nullptr, factor_, &common_) || common_.status < CHOLMOD_OK)
+        return failure("CHOLMOD: row deletion failed");
+    }
+    std::vector<int> rows;
+    std::vector<double> values;
+    std::vector<std::pair<int, double>> entries;
+    for (const int i : added) {
+      if (i < 0 || i >= n_) return Status::invalid_input("CHOLMOD: row " + std::to_string(i) + " out of range");
+      rows.clear();
+      values.clear();
+      column(i, rows, values);
+      entries.clear();
+      for (std::size_t t = 0; t < rows.size(); ++t) entries.emplace_back(pinv[rows[t]], values[t]);
+      std::sort(entries.begin(), entries.end());
+      for (std::size_t t = 0; t < entries.size(); ++t) rows[t] = entries[t].first, values[t] = entries[t].second;
+      int colptr[2] = {0, static_cast<int>(rows.size())};
+      cholmod_sparse r{};
+      r.nrow = static_cast<size_t>(n_);
+      r.ncol = 1;
+      r.nzmax = rows.size();
+      r.p = colptr;
+      r.i = rows.data();
+      r.x = values.data();
+      r.stype = 0;
+      r.itype = CHOLMOD_INT;
+      r.xtype = CHOLMOD_REAL;
+      r.dtype = CHOLMOD_DOUBLE;
+      r.sorted = 1;
+      r.packed = 1;
+      const size_t k = static_cast<size_t>(pinv[i]);
+      if (!cholmod_rowadd(k, &r, factor_, &common_) || common_.status < CHOLMOD_OK)
+        return failure("CHOLMOD: row addition failed");
+      // D(k) leads column k of a simplicial LDL^T.
+      const double dk = static_cast<const double*>(factor_->x)[static_cast<const int*>(factor_->p)[k]];
+      if (!(dk > 0) || !std::isfinite(dk))
+        return Status::numerical_issue("CHOLMOD: matrix is not positive definite after adding row " + std::to_string(i));
+    }
+    return Status::Ok();
+  }
+
   void start() {
     cholmod_start(&common_);
     common_.print = 0;  // the library never prints
@@ -199,6 +286,7 @@ class CholmodLLT {
   Eigen::Index n_ = 0;
   int factorizations_ = 0;
   int analyses_ = 0;
+  int row_modifications_ = 0;
   CholmodMode mode_ = CholmodMode::Auto;
   bool numeric_ok_ = false;
 };
