@@ -71,11 +71,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (r.status.ok()) {
     FUZZ_CHECK(U.allFinite());
     // Monotone up to rounding: energies near zero carry cancellation error of
-    // the order of eps times the problem's scale.
+    // the order of eps times the problem's scale, and an ill-conditioned
+    // system (slivers with negative weights) amplifies it by 1 / rcond.
     const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
+    const double relative = 1e-9 + 64 * 2.2e-16 / std::max(solver.rcond(), 1e-300);
     for (size_t i = 1; i < r.energy_history.size(); ++i)
       FUZZ_CHECK(r.energy_history[i] <=
-                 r.energy_history[i - 1] + 1e-9 * std::abs(r.energy_history[i - 1]) + 1e-12 * scale);
+                 r.energy_history[i - 1] + relative * std::abs(r.energy_history[i - 1]) + 1e-12 * scale);
   } else {
     FUZZ_CHECK(!r.status.message().empty());
     FUZZ_CHECK(U.cwiseEqual(before).count() == U.size() || !before.allFinite());

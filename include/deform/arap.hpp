@@ -53,8 +53,10 @@ enum class UnhandledComponents {
 
 /// Rotations of solve()'s first local step.
 enum class ArapInitialRotations {
-  FromGuess,   ///< fitted to U as passed in, its handle rows included (rest pose: identity; last frame: its rotations)
-  FromTargets  ///< fitted to U with the handles already moved to their targets
+  FromTargets,  ///< fitted to U with the handles already moved to their targets (as libigl)
+  FromGuess     ///< fitted to U as passed in, its handle rows included (rest pose: identity, i.e. a
+                ///< Laplacian edit first; last frame: its rotations). Lower energy early on the bent
+                ///< tube, but it can settle in a worse local minimum (the bench's grid): measure.
 };
 
 /// Fixed-point acceleration of the local-global iteration.
@@ -93,10 +95,10 @@ struct ArapOptions {
   std::vector<int> roi;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;
-  /// First local step; default FromGuess. A FromGuess step that would end
+  /// First local step; default FromTargets. A FromGuess step that would end
   /// above the initial energy (handles at targets) is redone FromTargets, so
   /// the energy never rises above it.
-  ArapInitialRotations initial_rotations = ArapInitialRotations::FromGuess;
+  ArapInitialRotations initial_rotations = ArapInitialRotations::FromTargets;
   /// Progress hook: called after each iteration with (iteration from 1,
   /// energy, seconds since solve() began); return false to stop early.
   /// Default empty (no call).
@@ -249,6 +251,8 @@ class ArapSolver {
   /// Degenerate simplices skipped by the last successful compute().
   int degenerate_simplices() const { return model_.degenerate; }
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
+  /// Reciprocal condition estimate of the factored system (CHOLMOD's, from the diagonal).
+  double rcond() { return model_.llt.rcond(); }
   /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
   /// on the last right-hand side, the floor of an iteration's cost.
   Status repeat_global_step() {
@@ -578,6 +582,9 @@ class ArapSolver {
     m.llt.set_mode(o.cholmod_mode);
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
       Status fs = m.llt.compute(A);
+      if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)
+        return Status(fs.code(), "ARAP: " + fs.message() + ": negative cotangent weights (obtuse simplices) make the "
+                                 "Laplacian indefinite on the free vertices; set ArapOptions::clamp_negative_weights");
       if (!fs.ok()) return Status(fs.code(), "ARAP: " + fs.message());
     }
 

@@ -200,9 +200,9 @@ TEST_CASE("ARAP: the first local step fits the guess's rotations, never above th
   o.max_iterations = 1;
   o.tolerance = 0;
   ArapSolver<double, 3> guess, targets;
-  REQUIRE(guess.compute(s.V, s.F, s.h, o).info().ok());
-  o.initial_rotations = deform::ArapInitialRotations::FromTargets;
   REQUIRE(targets.compute(s.V, s.F, s.h, o).info().ok());
+  o.initial_rotations = deform::ArapInitialRotations::FromGuess;
+  REQUIRE(guess.compute(s.V, s.F, s.h, o).info().ok());
   Eigen::MatrixXd Ug = s.V, Ut = s.V;
   const double eg = guess.solve(P, Ug).energy, et = targets.solve(P, Ut).energy;
   CHECK(eg < et);

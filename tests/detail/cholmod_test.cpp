@@ -80,3 +80,51 @@ TEST_CASE("CHOLMOD rejects misuse with a status") {
   rect.makeCompressed();
   CHECK(llt.analyze(rect).code() == deform::StatusCode::InvalidInput);
 }
+
+TEST_CASE("CHOLMOD LDL^T rejects an indefinite matrix whose pivots are all nonzero") {
+  // [[1, 2], [2, 1]]: pivots 1 and -3; LDL^T would factor it without a zero pivot.
+  Eigen::SparseMatrix<double> A(2, 2);
+  A.insert(0, 0) = 1;
+  A.insert(1, 0) = 2;
+  A.insert(1, 1) = 1;
+  A.makeCompressed();
+  deform::detail::CholmodLLT llt;
+  llt.set_mode(deform::CholmodMode::Simplicial);
+  const deform::Status s = llt.compute(A);
+  CHECK(s.code() == deform::StatusCode::NumericalIssue);
+  CHECK(s.message().find("pivot 1 of 2") != std::string::npos);
+  CHECK_FALSE(llt.ready());
+  CHECK(llt.rcond() == 0.0);
+}
+
+TEST_CASE("CHOLMOD row deletion and addition match a fresh factorization") {
+  const int n = 40;
+  const Eigen::SparseMatrix<double> A = laplacian_1d(n, 0.5);
+  for (auto mode : {deform::CholmodMode::Simplicial, deform::CholmodMode::Supernodal}) {
+    deform::detail::CholmodLLT llt;
+    llt.set_mode(mode);
+    REQUIRE(llt.compute(A).ok());
+    // Rows 5 and 17 become identity rows, then 17 comes back.
+    const Eigen::MatrixXd dense = Eigen::MatrixXd(A);  // both triangles stored
+    auto column = [&](int i, std::vector<int>& rows, std::vector<double>& values) {
+      for (int j = 0; j < n; ++j)
+        if (dense(j, i) != 0 && j != 5) rows.push_back(j), values.push_back(dense(j, i));
+    };
+    REQUIRE(llt.modify_rows({5, 17}, {17}, column).ok());
+    CHECK(llt.row_modifications() == 3);
+    CHECK(llt.factorizations() == 1);
+    Eigen::MatrixXd expected = dense;
+    expected.row(5).setZero();
+    expected.col(5).setZero();
+    expected(5, 5) = 1;
+    const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 2);
+    Eigen::MatrixXd X;
+    REQUIRE(llt.solve(B, X).ok());
+    CHECK((expected * X - B).norm() < 1e-10 * B.norm());
+    // A failing update (an out-of-range row) leaves the factor as it was.
+    CHECK_FALSE(llt.modify_rows({3, n + 1}, {}, column).ok());
+    Eigen::MatrixXd X2;
+    REQUIRE(llt.solve(B, X2).ok());
+    CHECK(X2 == X);
+  }
+}

@@ -101,6 +101,16 @@ class CholmodLLT {
                                      ")");
     }
     if (common_.status < CHOLMOD_OK) return failure("CHOLMOD factorization failed");
+    if (!factor_->is_super && !factor_->is_ll) {
+      // LDL^T goes through indefinite matrices; a solver that relies on a
+      // minimum (not a saddle) needs every pivot D(k) > 0.
+      const int* p = static_cast<const int*>(factor_->p);
+      const double* x = static_cast<const double*>(factor_->x);
+      for (Eigen::Index k = 0; k < n_; ++k)
+        if (!(x[p[k]] > 0) || !std::isfinite(x[p[k]]))
+          return Status::numerical_issue("CHOLMOD: matrix is not positive definite (pivot " + std::to_string(k) +
+                                         " of " + std::to_string(n_) + ")");
+    }
     numeric_ok_ = true;
     return Status::Ok();
   }
@@ -117,6 +127,9 @@ class CholmodLLT {
   int factorizations() const noexcept { return factorizations_; }
   int analyses() const noexcept { return analyses_; }
   bool is_supernodal() const noexcept { return factor_ && factor_->is_super; }
+  /// CHOLMOD's cheap reciprocal condition estimate from the factor's
+  /// diagonal ((min/max of diag L)^2, or min/max of |D|); 0 if not ready.
+  double rcond() noexcept { return ready() ? cholmod_rcond(factor_, &common_) : 0.0; }
   /// Nonzeros in the factor L (fill), for reports.
   double factor_nonzeros() const noexcept { return common_.lnz; }
 
