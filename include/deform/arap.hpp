@@ -96,6 +96,10 @@ struct ArapOptions {
   std::vector<int> roi;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;
+  /// With Fast, start each cell's rotation from the previous iteration's
+  /// (closest_rotations_warm: certified per cell, redone cold when the check
+  /// fails, so never less accurate); default true.
+  bool warm_start_rotations = true;
   /// First local step; default FromTargets. A FromGuess step that would end
   /// above the initial energy (handles at targets) is redone FromTargets, so
   /// the energy never rises above it.
@@ -234,7 +238,7 @@ class ArapSolver {
     std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
     for (int i = 0; i < op.n; ++i)
       for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
-    std::vector<Mat, Eigen::aligned_allocator<Mat>> M(static_cast<std::size_t>(op.n_cells)), R(M.size());
+    std::vector<Mat, Eigen::aligned_allocator<Mat>> M(static_cast<std::size_t>(op.n_cells)), R(M.size(), Mat::Identity());
     std::vector<unsigned char> none(static_cast<std::size_t>(op.n), 0);
     return evaluate(x.data(), M.data(), R.data(), none.data(), nullptr, nullptr);
   }
@@ -641,9 +645,13 @@ class ArapSolver {
     const auto& op = model_.op;
     const int nt = model_.threads;
     const RotationMethod method = model_.opts.rotation_method;
+    const bool warm = model_.opts.warm_start_rotations;
     detail::parallel_sum(op.n_cells, nt, [&](int k0, int k1) {
       detail::arap_covariances<Scalar, Dim>(op, x, k0, k1, M);
-      closest_rotations<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0), method);
+      if (warm && method == RotationMethod::Fast)
+        closest_rotations_warm<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0));
+      else
+        closest_rotations<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0), method);
       return 0.0;
     });
     const double e = detail::parallel_sum(op.n, nt, [&](int i0, int i1) {
@@ -711,6 +719,9 @@ class ArapSolver {
 
     const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
     if (aa) m.aa.reset();
+    // Warm starts begin from the identity so that a solve's result depends
+    // on its inputs only, not on earlier solves.
+    std::fill(m.R.begin(), m.R.end(), Mat::Identity());
     res.energy_history.clear();
     res.energy_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
     res.time_history.clear();
