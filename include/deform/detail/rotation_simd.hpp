@@ -218,12 +218,25 @@ inline void transpose4(__m256d (&r)[4]) {
 }
 
 /// Entry 8 of W matrices in and out (a strided gather is no faster here).
-template <int W, class Scalar>
-inline SimdD load_entry8(const Scalar* b) {
-  alignas(64) double e[W];
-  for (int l = 0; l < W; ++l) e[l] = double(b[9 * l + 8]);
-  return SimdD::load(e);
+#if defined(__AVX512F__)
+template <int W>
+inline SimdD load_entry8(const double* b) {
+  return SimdD(_mm512_set_pd(b[71], b[62], b[53], b[44], b[35], b[26], b[17], b[8]));
 }
+template <int W>
+inline SimdD load_entry8(const float* b) {
+  return SimdD(_mm512_maskz_cvtps_pd(kAllLanes, _mm256_set_ps(b[71], b[62], b[53], b[44], b[35], b[26], b[17], b[8])));
+}
+#else
+template <int W>
+inline SimdD load_entry8(const double* b) {
+  return SimdD(_mm256_set_pd(b[35], b[26], b[17], b[8]));
+}
+template <int W>
+inline SimdD load_entry8(const float* b) {
+  return SimdD(_mm256_cvtps_pd(_mm_set_ps(b[35], b[26], b[17], b[8])));
+}
+#endif
 template <int W, class Scalar>
 inline void store_entry8(SimdD v, Scalar* b) {
   alignas(64) double e[W];
@@ -354,19 +367,19 @@ inline void closest_rotations_fast3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   V in[9];  // column-major: in[i + 3 j] = M(i, j)
   load_lanes(M->data(), in);
   V m[9];  // row-major for qcp_kernel
-  V zero(0.0), mx(0.0);
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      const int k = 3 * i + j;
-      m[k] = in[i + 3 * j];
+    for (int j = 0; j < 3; ++j) m[3 * i + j] = in[i + 3 * j];
+  // |M|_F^2 in (1e-60, 1e58): finite entries with max |M| in (3e-31, 1e29),
+  // where the kernel needs no scaling (as rotation_fast3)
+  auto good = (V(1e-60) < f2_of(m)) & (f2_of(m) < V(1e58));
+  if (!all_of(good)) {
+    V zero(0.0), mx(0.0);
+    for (int k = 0; k < 9; ++k) {
       zero = zero + m[k] * V(0.0);
       mx = vmax(mx, vabs(m[k]));
     }
-  // NaN/Inf or zero lanes: compute on the identity (harmless), redo in scalar
-  const auto good = (zero == V(0.0)) & (V(0.0) < mx);
-  // as rotation_fast3: no scaling while every lane has max |M| in (1e-30, 1e30)
-  const auto in_range = (V(1e-30) < mx) & (mx < V(1e30));
-  if (!all_of(in_range)) {
+    // NaN/Inf or zero lanes: compute on the identity (harmless), redo in scalar
+    good = (zero == V(0.0)) & (V(0.0) < mx);
     const V sc = pow2_inverse_scale(select(good, mx, V(1.0)));
     for (int k = 0; k < 9; ++k) m[k] = select(good, m[k] * sc, V(k % 4 == 0 ? 1.0 : 0.0));
   }
