@@ -223,10 +223,10 @@ DEFORM_ROTATION_INLINE auto qcp_kernel(const V (&m)[9], int max_iter, V step_tol
   // det < 0: s3 = |det| / (s1 s2) and s1 s2 = max singular value of adj M <=
   // (sum of its 4th powers)^(1/4) = (|adj|^4 - 2 |M|^2 det^2)^(1/4) (>= |adj|^4 / 3).
   // Rounding margins keep the start an upper bound when det and adj M are
-  // noise (rank <= 1): 1e-13 |M|^8 on the 4th powers, 1e-14 |M|^3 (f2 n1 >= |M|^3) on |det|.
+  // noise (rank <= 1): 1e-13 |M|^8 on the 4th powers, 1e-14 |M|^3 (f2 n0 >= |M|^3) on |det|.
   const V s4 = vmax(adj2 * adj2 - V(2) * f2 * det * det, adj2 * adj2 * V(1.0 / 3)) + V(1e-13) * (f2 * f2) * (f2 * f2);
   const V x1 = vmax(vsqrt_up(vsqrt_up(s4)), V(1e-300));
-  const V adet_low = vmax(adet - V(1e-14) * f2 * n1, V(0.0));
+  const V adet_low = vmax(adet - V(1e-14) * f2 * n0, V(0.0));
   const V lam0 = restart ? *restart : select(det < V(0), n1 - V(2) * adet_low / x1, n1) * V(1 + 1e-15);
   const V c0 = f2 * f2 - V(4) * adj2;
   const V lam = newton_lambda_max(V(-2) * f2, V(-8) * det, c0, lam0, step_tol * lam0, max_iter, out.iterations);
