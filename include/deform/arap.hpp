@@ -79,6 +79,9 @@ struct ArapOptions {
   int anderson_window = 5;
   /// CHOLMOD factorization; default Auto (CHOLMOD decides from the analysis).
   CholmodMode cholmod_mode = CholmodMode::Auto;
+  /// Fill-reducing ordering; default Auto. Metis: slower compute(), faster
+  /// iterations (less fill), for many solves on one factor.
+  CholmodOrdering ordering = CholmodOrdering::Auto;
   /// Run the local step and right-hand side with OpenMP; default true.
   bool parallel = true;
   /// OpenMP threads; 0 (default) uses omp_get_max_threads().
@@ -318,7 +321,7 @@ class ArapSolver {
   bool same_problem(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F, const ArapOptions& o) const {
     const Model& m = model_;
     const ArapOptions& p = m.opts;
-    if (o.energy != p.energy || o.cholmod_mode != p.cholmod_mode || o.clamp_negative_weights != p.clamp_negative_weights ||
+    if (o.energy != p.energy || o.cholmod_mode != p.cholmod_mode || o.ordering != p.ordering || o.clamp_negative_weights != p.clamp_negative_weights ||
         o.degenerate_tolerance != p.degenerate_tolerance || o.unhandled_components != p.unhandled_components || o.roi != p.roi)
       return false;
     if (V.rows() != m.n_input || V.cols() != Dim || F.cols() != m.nv ||
@@ -587,6 +590,7 @@ class ArapSolver {
     }
     outer[na] = t;
     m.llt.set_mode(o.cholmod_mode);
+    m.llt.set_ordering(o.ordering);
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
       Status fs = m.llt.compute(A);
       if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)

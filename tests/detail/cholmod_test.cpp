@@ -128,3 +128,32 @@ TEST_CASE("CHOLMOD row deletion and addition match a fresh factorization") {
     CHECK(X2 == X);
   }
 }
+
+TEST_CASE("CHOLMOD orderings all solve, and the choice reaches the analysis") {
+  const int m = 30, n = m * m;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j) {
+      const int v = i * m + j;
+      t.emplace_back(v, v, 4.1);
+      if (j + 1 < m) t.emplace_back(v + 1, v, -1.0);
+      if (i + 1 < m) t.emplace_back(v + m, v, -1.0);
+    }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  const Eigen::SparseMatrix<double> full = A.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 3);
+  double fill[3];
+  int k = 0;
+  for (auto ordering : {deform::CholmodOrdering::Auto, deform::CholmodOrdering::Amd, deform::CholmodOrdering::Metis}) {
+    deform::detail::CholmodLLT llt;
+    llt.set_ordering(ordering);
+    REQUIRE(llt.compute(A).ok());
+    Eigen::MatrixXd X;
+    REQUIRE(llt.solve(B, X).ok());
+    CHECK((full * X - B).norm() < 1e-10 * B.norm());
+    fill[k++] = llt.factor_nonzeros();
+  }
+  CHECK(fill[2] != fill[1]);  // a different permutation (METIS wins on large grids only)
+}
