@@ -299,8 +299,14 @@ constexpr double kWarmSubTol = 1e-15;
 /// orthonormal within `orth_tol`, M is zero or not finite, or the certificate
 /// fails (R_prev too far from the optimum, clustered eigenvalues of K).
 inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, double orth_tol) {
+  const double *m = M.data(), *p = R_prev.data();
+  double mx = 0;
+  for (int k = 0; k < 9; ++k) mx = vmax(mx, vabs(m[k]));
+  // warm_kernel's safe range for M, one branch (NaN fails it); a P far from
+  // orthonormal fails the kernel's own test (|P| > 1e154 may flag overflow)
+  if (!(mx > 1e-30 && mx < 1e30)) return false;
   double r[9];  // R may alias M or R_prev
-  if (!warm_kernel<double>(M.data(), R_prev.data(), orth_tol, kWarmSubTol, r)) return false;
+  if (!warm_kernel<true>(m, p, orth_tol, kWarmSubTol, r)) return false;
   for (int k = 0; k < 9; ++k) R.data()[k] = r[k];
   return true;
 }
@@ -315,11 +321,18 @@ constexpr double warm_orth_tol() {
 template <class Scalar>
 inline Eigen::Matrix<Scalar, 3, 3> rotation_warm_or_cold3(const Eigen::Matrix<Scalar, 3, 3>& M,
                                                          const Eigen::Matrix<Scalar, 3, 3>& R_prev) {
-  const Mat3d Md = M.template cast<double>();
   Mat3d R;
-  if (!rotation_warm3(Md, R_prev.template cast<double>(), R, warm_orth_tol<Scalar>())) {
-    RotationPath path;
-    R = rotation_fast3(Md, path);
+  if constexpr (std::is_same<Scalar, double>::value) {
+    if (!rotation_warm3(M, R_prev, R, warm_orth_tol<Scalar>())) {
+      RotationPath path;
+      R = rotation_fast3(M, path);
+    }
+  } else {
+    const Mat3d Md = M.template cast<double>();
+    if (!rotation_warm3(Md, R_prev.template cast<double>(), R, warm_orth_tol<Scalar>())) {
+      RotationPath path;
+      R = rotation_fast3(Md, path);
+    }
   }
   return R.template cast<Scalar>();
 }

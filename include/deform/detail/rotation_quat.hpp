@@ -280,20 +280,30 @@ DEFORM_ROTATION_INLINE auto qcp_kernel(const V (&m)[9], int max_iter, V step_tol
 /// on the identity (valid input raises no FP exception). NaN/Inf/zero lanes
 /// fail too (comparisons with NaN are false; t > 0 is required).
 /// Returns the lane mask of certified results (other lanes: r is garbage).
-template <class V>
+/// Prechecked: the caller has tested the safe range (warm_range_ok), so the
+/// kernel reads m_in, p_in directly (the scalar single call).
+template <bool Prechecked = false, class V>
 DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol, V sub_tol, V (&r)[9]) {
-  // lanes outside the safe range run on the identity (no FP exception on
-  // valid input: overflow, division by zero) and fail
-  V mx(0.0), pmx(0.0);
-  for (int k = 0; k < 9; ++k) {
-    mx = vmax(mx, vabs(m_in[k]));
-    pmx = vmax(pmx, vabs(p_in[k]));
-  }
-  const auto safe = (V(1e-30) < mx) & (mx < V(1e30)) & (pmx < V(2));
   V m[9], p[9];
-  for (int k = 0; k < 9; ++k) {
-    m[k] = select(safe, m_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
-    p[k] = select(safe, p_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
+  auto safe = V(0.0) == V(0.0);
+  if constexpr (Prechecked) {
+    for (int k = 0; k < 9; ++k) {
+      m[k] = m_in[k];
+      p[k] = p_in[k];
+    }
+  } else {
+    // lanes outside the safe range run on the identity (no FP exception on
+    // valid input: overflow, division by zero) and fail
+    V mx(0.0), pmx(0.0);
+    for (int k = 0; k < 9; ++k) {
+      mx = vmax(mx, vabs(m_in[k]));
+      pmx = vmax(pmx, vabs(p_in[k]));
+    }
+    safe = (V(1e-30) < mx) & (mx < V(1e30)) & (pmx < V(2));
+    for (int k = 0; k < 9; ++k) {
+      m[k] = select(safe, m_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
+      p[k] = select(safe, p_in[k], V(k % 4 == 0 ? 1.0 : 0.0));
+    }
   }
   // P^T P - I, upper triangle: column i of P is p[3 i .. 3 i + 2]
   const V g00 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - V(1);
@@ -319,15 +329,18 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol
   const V fro = vsqrt(f2_of(m));
   const V fl = V(1e-4) * fro;
   const V inv = V(1) / select(det > fl * fl * fl, det, V(1));
-  const V v1 = (A00 * k1 + A01 * k2 + A02 * k3) * inv;
-  const V v2 = (A01 * k1 + A11 * k2 + A12 * k3) * inv;
-  const V v3 = (A02 * k1 + A12 * k2 + A22 * k3) * inv;
-  const V w1 = (A00 * v1 + A01 * v2 + A02 * v3) * inv;  // w = B0^-1 v0 = -dv/dmu
-  const V w2 = (A01 * v1 + A11 * v2 + A12 * v3) * inv;
-  const V w3 = (A02 * v1 + A12 * v2 + A22 * v3) * inv;
-  const V z1 = (A00 * w1 + A01 * w2 + A02 * w3) * inv;  // z = B0^-1 w = d2v/dmu2 / 2
-  const V z2 = (A01 * w1 + A11 * w2 + A12 * w3) * inv;
-  const V z3 = (A02 * w1 + A12 * w2 + A22 * w3) * inv;
+  // products with adj B0 first, scaled by powers of 1/det after: the
+  // division overlaps them instead of delaying each (latency of the single call)
+  const V v1u = A00 * k1 + A01 * k2 + A02 * k3, v2u = A01 * k1 + A11 * k2 + A12 * k3,
+          v3u = A02 * k1 + A12 * k2 + A22 * k3;
+  const V w1u = A00 * v1u + A01 * v2u + A02 * v3u, w2u = A01 * v1u + A11 * v2u + A12 * v3u,
+          w3u = A02 * v1u + A12 * v2u + A22 * v3u;
+  const V z1u = A00 * w1u + A01 * w2u + A02 * w3u, z2u = A01 * w1u + A11 * w2u + A12 * w3u,
+          z3u = A02 * w1u + A12 * w2u + A22 * w3u;
+  const V inv2 = inv * inv, inv3 = inv2 * inv;
+  const V v1 = v1u * inv, v2 = v2u * inv, v3 = v3u * inv;        // v0 = B0^-1 k0
+  const V w1 = w1u * inv2, w2 = w2u * inv2, w3 = w3u * inv2;     // w = B0^-1 v0 = -dv/dmu
+  const V z1 = z1u * inv3, z2 = z2u * inv3, z3 = z3u * inv3;     // z = B0^-1 w = d2v/dmu2 / 2
   const V vv = v1 * v1 + v2 * v2 + v3 * v3;
   const V vw = v1 * w1 + v2 * w2 + v3 * w3;
   const V mf0 = k1 * v1 + k2 * v2 + k3 * v3;    // -f(mu0), mu0 = t
