@@ -428,7 +428,7 @@ inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   V m[9], p[9], r[9];  // column-major, as warm_kernel reads
   load_lanes(M->data(), m);
   load_lanes(R->data(), p);
-  const unsigned ok = lane_bits(warm_kernel<V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
+  const unsigned ok = lane_bits(warm_kernel<false, V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
   commit_lanes(ok, r, m, R);
 }
 #endif
