@@ -105,6 +105,21 @@ TEMPLATE_TEST_CASE("closest rotation: exact rotations come back within a few ulp
     CHECK(worst <= 4 * ulp);
   }
 }
+TEMPLATE_TEST_CASE("closest rotation: the batch returns exact rotations within a few ulp", "[procrustes]", float,
+                   double) {
+  // the float batch takes the eigenvector from adjugate column 0 unless |q0|
+  // is small: its error must stay below float rounding (pi rotations included)
+  auto M = inputs<TestType, 3>(RotationInput::ExactRotation, 512);
+  const auto P = inputs<TestType, 3>(RotationInput::PiRotation, 64);
+  M.insert(M.end(), P.begin(), P.end());
+  Mats<TestType, 3> R(M.size());
+  deform::closest_rotations<TestType, 3>(M.data(), R.data(), M.size());
+  const TestType ulp = std::numeric_limits<TestType>::epsilon();
+  TestType worst = 0;
+  for (std::size_t i = 0; i < M.size(); ++i) worst = std::max(worst, (R[i] - M[i]).cwiseAbs().maxCoeff());
+  INFO("batch: max entry change " << worst / ulp << " ulp");
+  CHECK(worst <= 4 * ulp);
+}
 TEMPLATE_TEST_CASE("closest rotation: pi rotations diag(1,-1,-1)", "[procrustes]", float, double) {
   check_class<TestType>(RotationInput::PiRotation);
 }
