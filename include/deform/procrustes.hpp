@@ -122,7 +122,9 @@ Status closest_rotation(const Eigen::Matrix<Scalar, Dim, Dim>& M, Eigen::Matrix<
 /// AVX-512 enabled at compile time, 4 or 8 matrices are processed per SIMD
 /// group (QCP in double lanes, the certificate per lane, failing lanes redone
 /// by the scalar path), so every element meets the same bar as the scalar
-/// call. `threads` > 1 splits the range with OpenMP when compiled with it.
+/// call. Float batches certify each lane to 1e-8 |M|_F before rounding to
+/// float (kQcpCertTolFloat), which needs fewer Newton steps. `threads` > 1
+/// splits the range with OpenMP when compiled with it.
 template <class Scalar, int Dim>
 void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R,
                        std::size_t n, RotationMethod method = RotationMethod::Fast, int threads = 1) {

@@ -3,7 +3,10 @@
 // with the same per-lane certificate as the scalar path. Lanes that fail it,
 // or hold NaN/Inf/zero input, are redone by the scalar path, so every element
 // meets the scalar bar. Without AVX2 the portable scalar loop is used.
-// Float input is widened to double lanes: the bar then has ample headroom.
+// Float input is widened to double lanes: the bar then has ample headroom,
+// so float groups use looser Newton/certificate tolerances and adjugate
+// column 0 (see qcp_kernel). Matrices move in and out of lanes by row loads
+// and in-register transposes.
 #pragma once
 
 #include <Eigen/Core>
