@@ -6,7 +6,8 @@
 //
 // Storage is allocated once in init(); step() allocates nothing. The m by m
 // normal equations of the least-squares problem are updated one column per
-// step (Gram matrix), so a step costs about 3 m passes over length-N vectors.
+// step (Gram matrix); with the history stored row-major a step is two passes
+// over the data (differences + Gram row + right-hand side, then the mix).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -37,28 +38,40 @@ class Anderson {
 
   /// x: current iterate, g = G(x). On return x holds the next iterate.
   void step(const Scalar* g, Scalar* x) {
-    using MapV = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-    using CMapV = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-    CMapV G(g, N_);
-    MapV X(x, N_);
     if (!have_prev_) {
-      f_prev_ = G - X;
-      g_prev_ = G;
+      for (Eigen::Index i = 0; i < N_; ++i) {
+        f_prev_[i] = g[i] - x[i];
+        g_prev_[i] = g[i];
+        x[i] = g[i];
+      }
       have_prev_ = true;
-      X = G;
       return;
     }
     const int slot = count_ % m_;
-    // dF_slot = f - f_prev with f = g - x; dG_slot = g - g_prev.
-    dF_.col(slot) = (G - X) - f_prev_;
-    dG_.col(slot) = G - g_prev_;
-    f_prev_ += dF_.col(slot);  // = f
-    g_prev_ = G;
     ++count_;
     const int k = std::min(count_, m_);
+    // One pass: the new differences dF = f - f_prev (f = g - x) and
+    // dG = g - g_prev into row i's slot, and the Gram row and right-hand side
+    // dF_j . dF_slot, dF_j . f for every stored j (rows are contiguous).
+    double gram_row[kMaxWindow] = {}, rhs[kMaxWindow] = {};
+    Scalar* dF = dF_.data();
+    Scalar* dG = dG_.data();
+    for (Eigen::Index i = 0; i < N_; ++i) {
+      const Scalar f = g[i] - x[i];
+      const Scalar df = f - f_prev_[i];
+      Scalar* row = dF + i * m_;
+      row[slot] = df;
+      dG[i * m_ + slot] = g[i] - g_prev_[i];
+      f_prev_[i] = f;
+      g_prev_[i] = g[i];
+      for (int j = 0; j < k; ++j) {
+        gram_row[j] += static_cast<double>(row[j]) * static_cast<double>(df);
+        rhs[j] += static_cast<double>(row[j]) * static_cast<double>(f);
+      }
+    }
     for (int j = 0; j < k; ++j) {
-      gram_(slot, j) = gram_(j, slot) = static_cast<double>(dF_.col(j).dot(dF_.col(slot)));
-      rhs_(j) = static_cast<double>(dF_.col(j).dot(f_prev_));
+      gram_(slot, j) = gram_(j, slot) = gram_row[j];
+      rhs_(j) = rhs[j];
     }
     // theta = argmin |f - dF theta|; a relative Tikhonov term keeps it stable.
     Small A = gram_.topLeftCorner(k, k);
@@ -67,12 +80,18 @@ class Anderson {
     Eigen::LDLT<Small> ldlt(A);
     SmallVec theta = ldlt.solve(rhs_.head(k));
     if (!theta.allFinite()) {
-      X = G;
+      for (Eigen::Index i = 0; i < N_; ++i) x[i] = g[i];
       reset();
       return;
     }
-    X = G;
-    for (int j = 0; j < k; ++j) X -= static_cast<Scalar>(theta(j)) * dG_.col(j);
+    Scalar th[kMaxWindow];
+    for (int j = 0; j < k; ++j) th[j] = static_cast<Scalar>(theta(j));
+    for (Eigen::Index i = 0; i < N_; ++i) {
+      const Scalar* row = dG + i * m_;
+      Scalar xi = g[i];
+      for (int j = 0; j < k; ++j) xi -= th[j] * row[j];
+      x[i] = xi;
+    }
   }
 
  private:
@@ -82,7 +101,8 @@ class Anderson {
   Eigen::Index N_ = 0;
   int count_ = 0;
   bool have_prev_ = false;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> dF_, dG_;
+  // N by m, row-major: the m history entries of one coordinate are adjacent.
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> dF_, dG_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1> f_prev_, g_prev_;
   Eigen::Matrix<double, kMaxWindow, kMaxWindow> gram_ = Eigen::Matrix<double, kMaxWindow, kMaxWindow>::Zero();
   Eigen::Matrix<double, kMaxWindow, 1> rhs_ = Eigen::Matrix<double, kMaxWindow, 1>::Zero();
