@@ -45,6 +45,14 @@ double compare_with_fresh(ArapSolver<double, 3>& solver, const TubeScene& s, con
   return (U1 - U2).cwiseAbs().maxCoeff();
 }
 
+/// Options that run exactly `iterations` local-global iterations.
+ArapOptions fixed_iterations(int iterations) {
+  ArapOptions o;
+  o.max_iterations = iterations;
+  o.tolerance = 0;
+  return o;
+}
+
 /// Free vertices (not handles) near the middle of the tube.
 std::vector<int> middle_vertices(const Eigen::MatrixXd& V, int count) {
   std::vector<int> out;
@@ -59,11 +67,9 @@ TEST_CASE("ARAP: adding and removing handles updates the factor rows, same resul
   const TubeScene s;
   for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements}) {
     for (auto mode : {deform::CholmodMode::Simplicial, deform::CholmodMode::Supernodal}) {
-      ArapOptions o;
+      ArapOptions o = fixed_iterations(20);
       o.energy = energy;
       o.cholmod_mode = mode;
-      o.max_iterations = 20;
-      o.tolerance = 0;
       ArapSolver<double, 3> solver;
       REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
       const int free0 = solver.free_vertices();
@@ -97,9 +103,7 @@ TEST_CASE("ARAP: adding and removing handles updates the factor rows, same resul
 
 TEST_CASE("ARAP: a handle change that cannot be a row update falls back to a full compute") {
   const TubeScene s;
-  ArapOptions o;
-  o.max_iterations = 10;
-  o.tolerance = 0;
+  ArapOptions o = fixed_iterations(10);
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
   // Far more changes than row updates pay for: every middle vertex.
@@ -119,9 +123,7 @@ TEST_CASE("ARAP: a handle change that cannot be a row update falls back to a ful
 
 TEST_CASE("ARAP: a failed handle change names the problem and keeps the previous state") {
   const TubeScene s;
-  ArapOptions o;
-  o.max_iterations = 8;
-  o.tolerance = 0;
+  ArapOptions o = fixed_iterations(8);
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
   const Eigen::MatrixXd P = s.targets(s.h);
@@ -179,11 +181,9 @@ TEST_CASE("ARAP: the first local step fits the guess's rotations, never above th
   const Eigen::MatrixXd P = s.targets(s.h);
   for (auto start : {deform::ArapInitialRotations::FromGuess, deform::ArapInitialRotations::FromTargets}) {
     for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements}) {
-      ArapOptions o;
+      ArapOptions o = fixed_iterations(10);
       o.energy = energy;
       o.initial_rotations = start;
-      o.max_iterations = 10;
-      o.tolerance = 0;
       ArapSolver<double, 3> solver;
       REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
       Eigen::MatrixXd U = s.V;
@@ -196,9 +196,7 @@ TEST_CASE("ARAP: the first local step fits the guess's rotations, never above th
   // From the rest pose the guess's rotations are the identity, so the first
   // global step is the Laplacian edit: lower than rotations fitted to the
   // handles' jump on this bend.
-  ArapOptions o;
-  o.max_iterations = 1;
-  o.tolerance = 0;
+  ArapOptions o = fixed_iterations(1);
   ArapSolver<double, 3> guess, targets;
   REQUIRE(targets.compute(s.V, s.F, s.h, o).info().ok());
   o.initial_rotations = deform::ArapInitialRotations::FromGuess;
