@@ -326,9 +326,10 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol
   const V A11 = b00 * b22 - o02 * o02, A12 = o01 * o02 - b00 * o12, A22 = b00 * b11 - o01 * o01;
   const V det = b00 * A00 + o01 * A01 + o02 * A02;
   // det B0 below the Sylvester margin fails anyway: divide by 1 there
-  const V fro = vsqrt(f2_of(m));
-  const V fl = V(1e-4) * fro;
-  const V inv = V(1) / select(det > fl * fl * fl, det, V(1));
+  // margins squared: no sqrt of |M|_F^2 on the way to the division
+  const V f2 = f2_of(m);
+  const auto det_ok = (det > V(0)) & (V(1e-24) * (f2 * f2 * f2) < det * det);  // det > (1e-4 |M|_F)^3
+  const V inv = V(1) / select(det_ok, det, V(1));
   // products with adj B0 first, scaled by powers of 1/det after: the
   // division overlaps them instead of delaying each (latency of the single call)
   const V v1u = A00 * k1 + A01 * k2 + A02 * k3, v2u = A01 * k1 + A11 * k2 + A12 * k3,
@@ -357,11 +358,13 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol
   // rho >= sigma - |x . e| / |q|^2; (rho - lambda_2) trA >= (rho - t) trA + det B0
   const V trA = A00 + A11 + A22;
   const V gapA = (ds - vabs(x1 * e1 + x2 * e2 + x3 * e3)) * trA + det;
-  // Sylvester margins (fl above) far above the rounding of B0's minors
+  // Sylvester margins (1e-4 |M|_F per power, squared) far above the rounding of B0's minors
   // (~1e-16 |M|^k): a det B0 at noise level can have either sign (tr adj B0 < 0 was seen)
-  const auto ok = safe & (gmax <= orth_tol) & (t > V(0)) & (b00 > fl) &
-                  (A22 > fl * fl) & (det > fl * fl * fl) & (trA > V(0)) & (gapA > V(0)) &
-                  (rr * trA <= sub_tol * fro * gapA * (V(1) + xx));
+  // (the certificate keeps sqrt |M|_F^2: off the critical path, and garbage
+  // lanes' residuals must not be squared again into an overflow)
+  const auto ok = safe & (gmax <= orth_tol) & (t > V(0)) & (b00 > V(0)) & (V(1e-8) * f2 < b00 * b00) &
+                  (V(1e-8) * f2 < A22) & det_ok & (trA > V(0)) & (gapA > V(0)) &
+                  (rr * trA <= sub_tol * vsqrt(f2) * gapA * (V(1) + xx));
   const V q[4] = {V(1), x1, x2, x3};
   V rq[9];
   quaternion_to_matrix(q, rq);
