@@ -58,6 +58,9 @@ def sr_energy(V, F, U):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
+    # run_all.sh passes its size flag to every peer; the sizes come from the scenes the bench wrote.
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--full", action="store_true")
     ap.add_argument("--history-iterations", type=int, default=0, help="0: by size")
     args = ap.parse_args()
     machine = f"{platform.processor() or platform.machine()}; python {platform.python_version()}; libigl (PyPI)"

@@ -65,6 +65,9 @@ def errors(M, R, ref):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=".", help="folder with procrustes_inputs.bin; CSV goes there")
+    # run_all.sh passes its size flag to every peer; the sizes come from the scenes the bench wrote.
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--full", action="store_true")
     ap.add_argument("--repeats", type=int, default=11)
     args = ap.parse_args()
     try:
