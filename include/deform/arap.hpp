@@ -83,6 +83,8 @@ struct ArapOptions {
   /// iterations (less fill), for many solves on one factor.
   CholmodOrdering ordering = CholmodOrdering::Auto;
   /// Run the local step and right-hand side with OpenMP; default true.
+  /// On an oversubscribed machine (more busy threads than cores) the
+  /// threads' wake-ups cost more than they save: set false there.
   bool parallel = true;
   /// OpenMP threads; 0 (default) uses omp_get_max_threads().
   int threads = 0;
