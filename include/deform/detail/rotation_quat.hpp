@@ -198,8 +198,9 @@ DEFORM_ROTATION_NOINLINE QcpColumnRetry<V> qcp_best_column(const V (&k)[10], V l
 /// N0 = sqrt(|M|^2 + 2 sqrt(3) |adj M|) >= nuclear norm (Cauchy-Schwarz on
 /// e2 = s1 s2 + s1 s3 + s2 s3), one fixed-point step N1 = sqrt(|M|^2 + 2 sqrt(|adj|^2 +
 /// 2 |det| N0)) (uses e2^2 = |adj|^2 + 2 |det| nuc; contracts >= 9x since
-/// nuc e2 >= 9 s1 s2 s3), and for det < 0, lambda_max = nuc - 2 s3 <= N1 - 2 |det| / |adj|
-/// (s3 >= |det| / |adj|_F); every sqrt is taken from above (vsqrt_up), so the
+/// nuc e2 >= 9 s1 s2 s3), and for det < 0, lambda_max = nuc - 2 s3 <= N1 - 2 |det| / x1
+/// (s3 = |det| / (s1 s2), x1 >= s1 s2 from the 4th powers of adj M's singular
+/// values, below); every sqrt is taken from above (vsqrt_up), so the
 /// start stays an upper bound. Then Newton, the eigenvector from the
 /// best-conditioned column of adj(K - lambda I), R(q). Column0 (float
 /// batches): column 0 first, a third of the work; its error grows like
