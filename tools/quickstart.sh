@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 bash tools/install_deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 demos=(align_point_clouds bend_bar drop_soft_body)
-cmake --build build --parallel "$(nproc)" --target "${demos[@]}" deform-arap
+cmake --build build --parallel "$(nproc)" --target "${demos[@]}" deform-arap deform-drop
 echo
 echo "== fit_rigid: aligning two point clouds"
 ./build/examples/align_point_clouds
@@ -20,4 +20,4 @@ echo "== shape matching: dropping a soft body"
 ./build/examples/drop_soft_body out/drop
 echo
 echo "Results: out/bar/*.obj (ARAP frames), out/drop/*.obj (soft-body frames)."
-echo "Deform your own mesh: ./build/apps/deform-arap --help"
+echo "Deform your own mesh: ./build/apps/deform-arap --help; drop it as a soft body: ./build/apps/deform-drop --help"
