@@ -142,7 +142,7 @@ int main(int argc, char** argv) {
         const char* mname = variant_name(mode, ordering);
         std::printf("  %-10s precompute %8.4f s  iteration %8.3f ms  solve floor %8.3f ms  (x%.2f)\n", mname, pre,
                     1e3 * it, 1e3 * floor, it / floor);
-        modes.row(kind, nV, mname, pre, it, floor, it / floor, 0);
+        modes.row(kind, nV, mname, pre, it, floor, it / floor, solver.factor_nonzeros());
         if (it < best_iter) best_iter = it, best_mode = mode, best_ordering = ordering;
       }
 

@@ -263,6 +263,8 @@ class ArapSolver {
   int degenerate_simplices() const { return model_.degenerate; }
   /// True when CHOLMOD chose (or was set to) a supernodal factor.
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
+  /// Nonzeros in the factor L (fill) of the last successful compute().
+  double factor_nonzeros() const { return model_.llt.factor_nonzeros(); }
   /// Reciprocal condition estimate of the factored system (CHOLMOD's, from the diagonal).
   double rcond() { return model_.llt.rcond(); }
   /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
