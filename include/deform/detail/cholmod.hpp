@@ -37,7 +37,7 @@ enum class CholmodMode {
 enum class CholmodOrdering {
   Auto,  ///< CHOLMOD's default: AMD, and METIS as well when AMD's fill is poor
   Amd,   ///< approximate minimum degree: fastest analysis
-  Metis  ///< METIS nested dissection: least fill (about 18% less than AMD on a 100k grid)
+  Metis  ///< METIS nested dissection: least fill on large mesh Laplacians; slower analysis
 };
 
 namespace detail {
