@@ -21,6 +21,10 @@ struct TubeScene {
     deform::mesh::make_tube(12, 24, 0.5, 4.0, V, F);
     h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
   }
+  /// Computes `solver` on this scene with its end handles (fails the test if that fails).
+  void compute(ArapSolver<double, 3>& solver, const ArapOptions& o) const {
+    REQUIRE(solver.compute(V, F, h, o).info().ok());
+  }
   /// Handles at rest except the moved end (x > 2), which bends.
   Eigen::MatrixXd targets(const std::vector<int>& handles) const {
     return arap_test::targets(V, handles, 2.0, 0.6, 0.4, 4.0);
@@ -71,7 +75,7 @@ TEST_CASE("ARAP: adding and removing handles updates the factor rows, same resul
       o.energy = energy;
       o.cholmod_mode = mode;
       ArapSolver<double, 3> solver;
-      REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
+      s.compute(solver, o);
       const int free0 = solver.free_vertices();
 
       // One more handle, through compute() with the same mesh and options.
@@ -105,7 +109,7 @@ TEST_CASE("ARAP: a handle change that cannot be a row update falls back to a ful
   const TubeScene s;
   ArapOptions o = fixed_iterations(10);
   ArapSolver<double, 3> solver;
-  REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
+  s.compute(solver, o);
   // Far more changes than row updates pay for: every middle vertex.
   std::vector<int> many = s.h;
   for (Eigen::Index i = 0; i < s.V.rows(); ++i)
@@ -125,7 +129,7 @@ TEST_CASE("ARAP: a failed handle change names the problem and keeps the previous
   const TubeScene s;
   ArapOptions o = fixed_iterations(8);
   ArapSolver<double, 3> solver;
-  REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
+  s.compute(solver, o);
   const Eigen::MatrixXd P = s.targets(s.h);
   Eigen::MatrixXd before = s.V;
   REQUIRE(solver.solve(P, before).status.ok());
@@ -185,7 +189,7 @@ TEST_CASE("ARAP: the first local step fits the guess's rotations, never above th
       o.energy = energy;
       o.initial_rotations = start;
       ArapSolver<double, 3> solver;
-      REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
+      s.compute(solver, o);
       Eigen::MatrixXd U = s.V;
       const auto r = solver.solve(P, U);
       REQUIRE(r.status.ok());
