@@ -61,56 +61,73 @@ def stability(d):
     save(fig, d, "sm_stability.png", machine)
 
 
-def energy(d):
-    machine, rows = load(d, "sm_energy.csv")
+def single_chart(d, name):
+    """(machine, rows, fig, ax) for one 6x4 panel of CSV `name`, or None when there is no data."""
+    machine, rows = load(d, name)
     if not rows:
-        return
+        return None
     fig, ax = plt.subplots(figsize=(6, 4))
-    for kind in sorted({x["integrator"] for x in rows}):
-        r = [x for x in rows if x["integrator"] == kind]
-        ax.plot([float(x["dt"]) for x in r], [float(x["energy_kept"]) for x in r], "o-", label=kind)
+    return machine, rows, fig, ax
+
+
+def grouped_lines(ax, rows, key, x, y):
+    """One line per distinct key(row); returns {key: rows} for annotations."""
+    groups = {}
+    for r in rows:
+        groups.setdefault(key(r), []).append(r)
+    for k in sorted(groups):
+        ax.plot([x(r) for r in groups[k]], [y(r) for r in groups[k]], "o-", label=k)
+    return groups
+
+
+def finish(fig, ax, d, png, machine, xlabel, ylabel, title, legend_size=None):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=legend_size)
+    save(fig, d, png, machine)
+
+
+def energy(d):
+    c = single_chart(d, "sm_energy.csv")
+    if not c:
+        return
+    machine, rows, fig, ax = c
+    grouped_lines(ax, rows, lambda r: r["integrator"], lambda r: float(r["dt"]), lambda r: float(r["energy_kept"]))
     ax.set_xscale("log")
-    ax.set_xlabel("dt [s]")
-    ax.set_ylabel("E(1 s) / E(0)")
-    ax.set_title("energy kept after 1 s free oscillation (k = 1e3)", fontsize=9)
-    ax.legend()
-    save(fig, d, "sm_energy.png", machine)
+    finish(fig, ax, d, "sm_energy.png", machine, "dt [s]", "E(1 s) / E(0)",
+           "energy kept after 1 s free oscillation (k = 1e3)")
 
 
 def accuracy(d):
-    machine, rows = load(d, "sm_accuracy_cost.csv")
-    if not rows:
+    c = single_chart(d, "sm_accuracy_cost.csv")
+    if not c:
         return
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for kind in sorted({x["method"] for x in rows}):
-        r = [x for x in rows if x["method"] == kind]
-        ax.plot([float(x["ms_per_step"]) for x in r], [max(float(x["error"]), 1e-16) for x in r], "o-", label=kind)
+    machine, rows, fig, ax = c
+    cost = lambda r: float(r["ms_per_step"])  # noqa: E731
+    error = lambda r: max(float(r["error"]), 1e-16)  # noqa: E731
+    groups = grouped_lines(ax, rows, lambda r: r["method"], cost, error)
+    for kind, r in groups.items():
         if kind.startswith("implicit"):
             for x in r:
-                ax.annotate(x["iterations"], (float(x["ms_per_step"]), max(float(x["error"]), 1e-16)), fontsize=6)
+                ax.annotate(x["iterations"], (cost(x), error(x)), fontsize=6)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("cost [ms / step]")
-    ax.set_ylabel("max |x - x_converged| / diagonal")
-    ax.set_title("accuracy vs cost of one step (labels: iterations)", fontsize=9)
-    ax.legend(fontsize=7)
-    save(fig, d, "sm_accuracy_cost.png", machine)
+    finish(fig, ax, d, "sm_accuracy_cost.png", machine, "cost [ms / step]", "max |x - x_converged| / diagonal",
+           "accuracy vs cost of one step (labels: iterations)", legend_size=7)
 
 
 def explicit_cost(d):
-    machine, rows = load(d, "sm_explicit_cost.csv")
-    if not rows:
+    c = single_chart(d, "sm_explicit_cost.csv")
+    if not c:
         return
-    fig, ax = plt.subplots(figsize=(6, 4))
+    machine, rows, fig, ax = c
     w = [int(x["half_width"]) for x in rows]
     ax.plot(w, [float(x["us_per_particle_step"]) for x in rows], "o-", label="lattice fast summation")
     ax.plot(w, [float(x["generic_us_per_particle_step"]) for x in rows], "s-", label="generic cluster lists")
     ax.axhline(0.2, color="gray", ls="--", label="0.2 us target")
-    ax.set_xlabel("region half-width w (cluster (2w+1)^3)")
-    ax.set_ylabel("us / particle / step (1 thread)")
-    ax.set_title("explicit cost, %s particles" % rows[0]["particles"], fontsize=9)
-    ax.legend()
-    save(fig, d, "sm_explicit_cost.png", machine)
+    finish(fig, ax, d, "sm_explicit_cost.png", machine, "region half-width w (cluster (2w+1)^3)",
+           "us / particle / step (1 thread)", "explicit cost, %s particles" % rows[0]["particles"])
 
 
 def implicit_scaling(d):
@@ -132,19 +149,15 @@ def implicit_scaling(d):
 
 
 def cantilever(d):
-    machine, rows = load(d, "sm_cantilever.csv")
-    if not rows:
+    c = single_chart(d, "sm_cantilever.csv")
+    if not c:
         return
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for kind, it in sorted({(x["integrator"], x["iterations"]) for x in rows}):
-        r = [x for x in rows if x["integrator"] == kind and x["iterations"] == it]
-        ax.plot([float(x["dt"]) for x in r], [float(x["sag"]) for x in r], "o-", label="%s (%s it)" % (kind, it))
+    machine, rows, fig, ax = c
+    grouped_lines(ax, rows, lambda r: "%s (%s it)" % (r["integrator"], r["iterations"]),
+                  lambda r: float(r["dt"]), lambda r: float(r["sag"]))
     ax.set_xscale("log")
-    ax.set_xlabel("dt [s]")
-    ax.set_ylabel("static tip sag [m]")
-    ax.set_title("cantilever sag across dt and iterations", fontsize=9)
-    ax.legend(fontsize=7)
-    save(fig, d, "sm_cantilever.png", machine)
+    finish(fig, ax, d, "sm_cantilever.png", machine, "dt [s]", "static tip sag [m]",
+           "cantilever sag across dt and iterations", legend_size=7)
 
 
 if __name__ == "__main__":
