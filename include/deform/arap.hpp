@@ -139,25 +139,6 @@ inline int arap_thread_count(const ArapOptions& o) {
 #endif
 }
 
-/// f(begin, end) over [0, n) split in static chunks; returns the sum of f's results.
-template <class F>
-double parallel_sum(int n, int threads, F&& f) {
-#ifdef _OPENMP
-  if (threads > 1 && n >= 4096) {
-    double total = 0;
-#pragma omp parallel num_threads(threads) reduction(+ : total)
-    {
-      const long T = omp_get_num_threads(), t = omp_get_thread_num();
-      total += f(static_cast<int>(n * t / T), static_cast<int>(n * (t + 1) / T));
-    }
-    return total;
-  }
-#else
-  (void)threads;
-#endif
-  return f(0, n);
-}
-
 }  // namespace detail
 
 /// ARAP deformation of a triangle mesh (Dim 2 or 3) or tet mesh (Dim 3).
@@ -244,8 +225,7 @@ class ArapSolver {
     for (int i = 0; i < op.n; ++i)
       for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M(static_cast<std::size_t>(op.n_cells)), R(M.size(), Mat::Identity());
-    std::vector<unsigned char> none(static_cast<std::size_t>(op.n), 0);
-    return evaluate(x.data(), M.data(), R.data(), none.data(), nullptr, nullptr);
+    return evaluate(x.data(), M.data(), R.data(), nullptr, nullptr);
   }
 
   /// Numeric factorizations done by the current factor (a test hook).
@@ -263,6 +243,9 @@ class ArapSolver {
   int degenerate_simplices() const { return model_.degenerate; }
   /// True when CHOLMOD chose (or was set to) a supernodal factor.
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
+  /// True when the factor was split in two halves that two threads factor
+  /// and solve at once (ArapOptions::parallel; see CholmodLLT::analyze).
+  bool split_factor() const { return model_.llt.is_split(); }
   /// Nonzeros in the factor L (fill) of the last successful compute().
   double factor_nonzeros() const { return model_.llt.factor_nonzeros(); }
   /// Reciprocal condition estimate of the factored system (CHOLMOD's, from the diagonal).
@@ -275,6 +258,16 @@ class ArapSolver {
   }
 
  private:
+  /// Per-thread right-hand-side buffers of evaluate(); zero between calls.
+  struct Workspace {
+    std::vector<double> scratch;         // (threads - 1) * n * Dim
+    std::vector<detail::RowRange> rows;  // per thread: rows it wrote
+    void size_for(int threads, std::size_t nd) {
+      scratch.assign(static_cast<std::size_t>(std::max(threads - 1, 0)) * nd, 0.0);
+      rows.assign(static_cast<std::size_t>(std::max(threads, 1)), detail::RowRange{});
+    }
+  };
+
   struct Model {
     int n_input = 0;  // #V
     int nv = 3;       // corners per simplex
@@ -303,6 +296,7 @@ class ArapSolver {
     std::vector<double> B, X, bfix;      // n by Dim, column-major
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
     detail::Anderson<Scalar> aa;
+    Workspace ws;
   };
 
   /// handle_of: per vertex, its index in handles or -1.
@@ -389,6 +383,9 @@ class ArapSolver {
                            (m.opts.acceleration != o.acceleration || m.opts.anderson_window != o.anderson_window);
     detail::Anderson<Scalar> new_aa;
     if (reinit_aa) new_aa.init(static_cast<Eigen::Index>(m.x.size()), o.anderson_window);
+    const int new_threads = detail::arap_thread_count(o);
+    Workspace new_ws;
+    if (new_threads != m.threads) new_ws.size_for(new_threads, m.x.size());
     const auto& L = m.op.L;
     auto column = [&](int i, std::vector<int>& rows, std::vector<double>& values) {
       for (int t = L.ptr[i]; t < L.ptr[i + 1]; ++t) {
@@ -409,7 +406,8 @@ class ArapSolver {
     m.handle_act.swap(new_handle_act);
     m.comp_anchors.swap(anchors);
     std::swap(m.opts, new_opts);
-    m.threads = detail::arap_thread_count(m.opts);
+    if (new_threads != m.threads) std::swap(m.ws, new_ws);
+    m.threads = new_threads;
     if (reinit_aa) std::swap(m.aa, new_aa);
     return Status(StatusCode::Ok, m.note);
   }
@@ -595,6 +593,7 @@ class ArapSolver {
     outer[na] = t;
     m.llt.set_mode(o.cholmod_mode);
     m.llt.set_ordering(o.ordering);
+    m.llt.set_threads(detail::arap_thread_count(o));
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
       Status fs = m.llt.compute(A);
       if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)
@@ -618,6 +617,7 @@ class ArapSolver {
       for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
     m.F_in = std::move(S);
     m.threads = detail::arap_thread_count(o);
+    m.ws.size_for(m.threads, static_cast<std::size_t>(na) * Dim);
     m.degenerate = degenerate;
     const std::size_t nd = static_cast<std::size_t>(na) * Dim;
     m.x.assign(nd, Scalar(0));
@@ -632,10 +632,23 @@ class ArapSolver {
 
     std::string note;
     if (nv == 3) {
-      const auto nm = mesh::non_manifold_edges(Fg, n);
-      if (!nm.empty())
-        note += to_string(nm.size()) + " non-manifold edges (first: " + to_string(nm[0][0]) + "-" + to_string(nm[0][1]) +
-                ") handled as ordinary edges";
+      // Triangles per edge of the problem, counted on L's slots (no sort).
+      std::vector<unsigned char> uses(m.op.L.idx.size(), 0);
+      std::size_t non_manifold = 0;
+      std::pair<int, int> first{std::numeric_limits<int>::max(), 0};
+      for (std::size_t s = 0; s < Sa.size(); s += 3)
+        for (int e = 0; e < 3; ++e) {
+          const int a = Sa[s + e], b = Sa[s + (e + 1) % 3];
+          unsigned char& u = uses[m.op.L.find(std::min(a, b), std::max(a, b))];
+          if (u < 3 && ++u == 3) {
+            ++non_manifold;
+            const int ga = m.act2glob[a], gb = m.act2glob[b];
+            first = std::min(first, std::make_pair(std::min(ga, gb), std::max(ga, gb)));
+          }
+        }
+      if (non_manifold)
+        note += to_string(non_manifold) + " non-manifold edges (first: " + to_string(first.first) + "-" +
+                to_string(first.second) + ") handled as ordinary edges";
     }
     if (!note.empty() && degenerate) note += "; ";
     if (degenerate)
@@ -648,24 +661,65 @@ class ArapSolver {
     return Status(StatusCode::Ok, note);
   }
 
-  /// Local step at x, then b(R) into B's free rows and the energy.
-  double evaluate(const Scalar* x, Mat* M, Mat* R, const unsigned char* free, const double* bfix, double* B) const {
-    const auto& op = model_.op;
-    const int nt = model_.threads;
-    const RotationMethod method = model_.opts.rotation_method;
-    const bool warm = model_.opts.warm_start_rotations;
-    detail::parallel_sum(op.n_cells, nt, [&](int k0, int k1) {
-      detail::arap_covariances<Scalar, Dim>(op, x, k0, k1, M);
-      if (warm && method == RotationMethod::Fast)
-        closest_rotations_warm<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0));
+  /// Local step at x (covariances into M, rotations into R); with B, also
+  /// the right-hand side b(R) + bfix into B (n by Dim, column-major), using
+  /// ws's per-thread buffers. Returns the energy at x with rotations R.
+  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws) const {
+    const Model& m = model_;
+    const auto& op = m.op;
+    const RotationMethod method = m.opts.rotation_method;
+    const bool warm = m.opts.warm_start_rotations && method == RotationMethod::Fast;
+    auto fit = [&](const Mat* Mk, Mat* Rk, std::size_t count) {
+      if (warm)
+        closest_rotations_warm<Scalar, Dim>(Mk, Rk, count);
       else
-        closest_rotations<Scalar, Dim>(M + k0, R + k0, static_cast<std::size_t>(k1 - k0), method);
-      return 0.0;
-    });
-    const double e = detail::parallel_sum(op.n, nt, [&](int i0, int i1) {
-      return detail::arap_rhs_energy<Scalar, Dim>(op, x, R, free, bfix, i0, i1, B);
-    });
-    return e + op.rest_energy;
+        closest_rotations<Scalar, Dim>(Mk, Rk, count, method);
+    };
+    auto quadratic = [&](int i0, int i1) {  // u.(L U) of rows [i0, i1) when the cells are not L's rows
+      double q = 0;
+      if (!op.cells_are_rows)
+        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i);
+      return q;
+    };
+    const std::size_t n = static_cast<std::size_t>(op.n), nd = n * Dim;
+    if (B) std::copy(m.bfix.begin(), m.bfix.begin() + static_cast<std::ptrdiff_t>(nd), B);
+    const unsigned char* free = m.free.data();
+    double e = 0;
+#ifdef _OPENMP
+    if (m.threads > 1 && op.n_cells >= 4096) {
+#pragma omp parallel num_threads(m.threads) reduction(+ : e)
+      {
+        const long T = omp_get_num_threads(), t = omp_get_thread_num();
+        auto split = [&](long count, long part) { return static_cast<int>(count * part / T); };
+        // Thread 0 adds into B, the others into their zeroed buffers.
+        double* Bt = B && t > 0 ? ws->scratch.data() + (t - 1) * nd : B;
+        detail::RowRange rows;
+        e += detail::arap_local_step<Scalar, Dim>(op, x, split(op.n_cells, t), split(op.n_cells, t + 1), M, R, fit,
+                                                  free, Bt, rows);
+        e += quadratic(split(op.n, t), split(op.n, t + 1));
+        if (B) {
+          ws->rows[t] = rows;
+#pragma omp barrier
+          // Each thread completes its slice of B's rows and re-zeroes the buffers there.
+          const int i0 = split(op.n, t), i1 = split(op.n, t + 1);
+          for (long u = 1; u < T; ++u) {
+            double* Bu = ws->scratch.data() + (u - 1) * nd;
+            const int lo = std::max(i0, ws->rows[u].lo), hi = std::min(i1 - 1, ws->rows[u].hi);
+            for (int d = 0; d < Dim; ++d)
+              for (int i = lo; i <= hi; ++i) {
+                B[i + d * n] += Bu[i + d * n];
+                Bu[i + d * n] = 0;
+              }
+          }
+        }
+      }
+      return e + op.rest_energy;
+    }
+#endif
+    (void)ws;
+    detail::RowRange rows;
+    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, B, rows);
+    return e + quadratic(0, op.n) + op.rest_energy;
   }
 
   /// Global step: solves for g from B.
@@ -715,7 +769,7 @@ class ArapSolver {
     std::fill(m.bfix.begin(), m.bfix.end(), 0.0);
     for (int i = 0; i < n; ++i) {
       if (!m.free[i]) {
-        for (int d = 0; d < Dim; ++d) m.B[i + d * nz] = static_cast<double>(m.x[i * Dim + d]);
+        for (int d = 0; d < Dim; ++d) m.bfix[i + d * nz] = static_cast<double>(m.x[i * Dim + d]);
         continue;
       }
       for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s) {
@@ -735,7 +789,7 @@ class ArapSolver {
     res.time_history.clear();
     res.time_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
     const auto t0 = std::chrono::steady_clock::now();
-    double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+    double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
     res.initial_energy = E;
     // FromGuess: the first local step sees U as passed in, handle rows too
     // (g is scratch until the first global step).
@@ -756,7 +810,7 @@ class ArapSolver {
       guess_start = guess_start && finite;
       if (guess_start) {
         std::copy(m.x.begin(), m.x.end(), m.x0.begin());
-        evaluate(m.g.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+        evaluate(m.g.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
       }
     }
     bool rejected_last = false;
@@ -770,20 +824,20 @@ class ArapSolver {
       } else {
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
       }
-      double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+      double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
       if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
         std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
-        evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+        evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
         s = global_step();
         if (!s.ok()) return s;
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
-        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
       } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
         ++res.rejected_accelerations;
         if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
         rejected_last = true;
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
-        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.free.data(), m.bfix.data(), m.B.data());
+        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
       } else {
         rejected_last = false;
       }

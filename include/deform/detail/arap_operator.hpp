@@ -5,12 +5,14 @@
 //   right side  b_i = sum_k R_k c_ki            (eq. 9, the global step)
 //   energy      E   = tr(U^T L U) - 2 tr(U^T b) + tr(V^T L V),
 // where L = sum_t w (d_i - d_j)(d_i - d_j)^T. c_ki = sum over terms of cell k
-// of +w e (i first) or -w e (i second). Stored twice, by cell and by vertex,
-// so both loops run race-free in parallel over tight arrays.
+// of +w e (i first) or -w e (i second). Stored by cell: one pass over a cell
+// gives M_k and, once R_k is known, scatters R_k c_ki into b.
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 #include "deform/detail/cotangent_laplacian.hpp"
@@ -37,8 +39,7 @@ struct ArapOperator {
   std::vector<double> L_val;
   std::vector<int> cell_ptr, cell_vtx;  ///< CSR by cell: n_cells + 1, nnz
   std::vector<Scalar> cell_coef;        ///< nnz * Dim
-  std::vector<int> vtx_ptr, vtx_cell;   ///< CSR by vertex: n + 1, nnz
-  std::vector<Scalar> vtx_coef;         ///< nnz * Dim
+  bool cells_are_rows = false;          ///< cell k is vertex k, with L's row pattern (Spokes, SpokesAndRims)
   double rest_energy = 0;               ///< tr(V^T L V)
 };
 
@@ -53,62 +54,41 @@ void build_arap_operator(CellModel model, const int* S, std::size_t ns, int nv, 
   op.n = n;
   op.L = simplex_adjacency(S, ns, nv, n);
   op.L_val.assign(op.L.idx.size(), 0.0);
-  add_simplex_laplacian(op.L, S, ns, nv, w, cell_multiplicity(model, nv), op.L_val);
-
-  std::vector<double> coef;  // accumulated in double, stored in Scalar
-  if (model == CellModel::Elements) {
-    op.n_cells = static_cast<int>(ns);
+  const double multiplicity = cell_multiplicity(model, nv);
+  const bool vertex_cells = model != CellModel::Elements;
+  op.n_cells = vertex_cells ? n : static_cast<int>(ns);
+  op.cells_are_rows = vertex_cells;
+  if (vertex_cells) {  // cell k touches only k's one ring: L's pattern is the operator's
+    op.cell_ptr = op.L.ptr;
+    op.cell_vtx = op.L.idx;
+  } else {
     op.cell_ptr.resize(ns + 1);
     for (std::size_t s = 0; s <= ns; ++s) op.cell_ptr[s] = static_cast<int>(s) * nv;
     op.cell_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
-    coef.assign(op.cell_vtx.size() * Dim, 0.0);
-    for (std::size_t s = 0; s < ns; ++s)
-      for (int e = 0; e < ne; ++e) {
-        const int a = simplex_edge(nv, e)[0], b = simplex_edge(nv, e)[1];
-        const double we = w[s * ne + e];
-        const Vec d = Eigen::Map<const Vec>(V + S[s * nv + a] * Dim) - Eigen::Map<const Vec>(V + S[s * nv + b] * Dim);
-        Eigen::Map<Vec>(&coef[(s * nv + a) * Dim]) += we * d;
-        Eigen::Map<Vec>(&coef[(s * nv + b) * Dim]) -= we * d;
-      }
-  } else {
-    // Cell k touches only k's one ring: L's pattern is the operator's.
-    op.n_cells = n;
-    op.cell_ptr = op.L.ptr;
-    op.cell_vtx = op.L.idx;
-    coef.assign(op.cell_vtx.size() * Dim, 0.0);
-    auto add = [&](int k, int i, const Vec& x) { Eigen::Map<Vec>(&coef[op.L.find(k, i) * Dim]) += x; };
-    for (std::size_t s = 0; s < ns; ++s) {
-      const int* c = S + s * nv;
-      for (int e = 0; e < ne; ++e) {
-        const double we = w[s * ne + e];
-        if (we == 0) continue;
-        const int i = c[simplex_edge(nv, e)[0]], j = c[simplex_edge(nv, e)[1]];
-        const Vec d = we * (Eigen::Map<const Vec>(V + i * Dim) - Eigen::Map<const Vec>(V + j * Dim));
-        if (model == CellModel::Spokes) {
-          add(i, i, d), add(i, j, -d);  // cell i: term (i, j)
-          add(j, j, -d), add(j, i, d);  // cell j: term (j, i), e = -d
-        } else {
-          for (int k = 0; k < nv; ++k) add(c[k], i, d), add(c[k], j, -d);
-        }
+  }
+  std::vector<double> coef(op.cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
+  auto add = [&](int slot, const Vec& x) { Eigen::Map<Vec>(&coef[static_cast<std::size_t>(slot) * Dim]) += x; };
+  int slot[16];  // corner pairs of one simplex -> slots of L
+  for (std::size_t s = 0; s < ns; ++s) {
+    const int* c = S + s * nv;
+    simplex_slots(op.L, c, nv, slot);
+    for (int e = 0; e < ne; ++e) {
+      const double we = w[s * ne + e];
+      if (we == 0) continue;
+      const int a = simplex_edge(nv, e)[0], b = simplex_edge(nv, e)[1];
+      add_edge_laplacian(slot, nv, a, b, multiplicity * we, op.L_val);
+      const Vec d = we * (Eigen::Map<const Vec>(V + c[a] * Dim) - Eigen::Map<const Vec>(V + c[b] * Dim));
+      if (model == CellModel::Elements) {
+        add(static_cast<int>(s) * nv + a, d), add(static_cast<int>(s) * nv + b, -d);
+      } else if (model == CellModel::Spokes) {
+        add(slot[a * nv + a], d), add(slot[a * nv + b], -d);  // cell i: term (i, j)
+        add(slot[b * nv + b], -d), add(slot[b * nv + a], d);  // cell j: term (j, i), e = -d
+      } else {
+        for (int k = 0; k < nv; ++k) add(slot[k * nv + a], d), add(slot[k * nv + b], -d);
       }
     }
   }
   op.cell_coef.assign(coef.begin(), coef.end());
-
-  // Transpose by counting.
-  const std::size_t nnz = op.cell_vtx.size();
-  op.vtx_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  for (std::size_t s = 0; s < nnz; ++s) ++op.vtx_ptr[op.cell_vtx[s] + 1];
-  for (int i = 0; i < n; ++i) op.vtx_ptr[i + 1] += op.vtx_ptr[i];
-  std::vector<int> fill(op.vtx_ptr.begin(), op.vtx_ptr.end() - 1);
-  op.vtx_cell.resize(nnz);
-  op.vtx_coef.resize(nnz * Dim);
-  for (int k = 0; k < op.n_cells; ++k)
-    for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s) {
-      const int t = fill[op.cell_vtx[s]]++;
-      op.vtx_cell[t] = k;
-      for (int d = 0; d < Dim; ++d) op.vtx_coef[t * Dim + d] = op.cell_coef[s * Dim + d];
-    }
 
   op.rest_energy = 0;
   for (int i = 0; i < n; ++i) {
@@ -118,44 +98,68 @@ void build_arap_operator(CellModel model, const int* S, std::size_t ns, int nv, 
   }
 }
 
-/// Local step for cells [k0, k1): M_k = sum_i u_i c_ki^T (U: n by Dim, row-major).
+/// Row i's share of the quadratic term: u_i . (L U)_i (U: n by Dim, row-major).
 template <class Scalar, int Dim>
-void arap_covariances(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
-                      Eigen::Matrix<Scalar, Dim, Dim>* M) {
-  using Vec = Eigen::Matrix<Scalar, Dim, 1>;
-  for (int k = k0; k < k1; ++k) {
-    Eigen::Matrix<Scalar, Dim, Dim> m = Eigen::Matrix<Scalar, Dim, Dim>::Zero();
-    for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s)
-      m.noalias() += Eigen::Map<const Vec>(U + op.cell_vtx[s] * Dim) *
-                     Eigen::Map<const Vec>(&op.cell_coef[s * Dim]).transpose();
-    M[k] = m;
-  }
-}
-
-/// Right-hand side and energy for vertices [i0, i1): b_i = sum_k R_k c_ki is
-/// written, plus bfix (n by Dim, column-major), into B (column-major) at rows
-/// where free[i]; returns sum_i u_i.(L U)_i - 2 u_i.b_i (add rest_energy).
-template <class Scalar, int Dim>
-double arap_rhs_energy(const ArapOperator<Scalar, Dim>& op, const Scalar* U, const Eigen::Matrix<Scalar, Dim, Dim>* R,
-                       const unsigned char* free, const double* bfix, int i0, int i1, double* B) {
+double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int i) {
   using Vec = Eigen::Matrix<Scalar, Dim, 1>;
   using VecD = Eigen::Matrix<double, Dim, 1>;
+  VecD Lu = VecD::Zero();
+  for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s)
+    Lu += op.L_val[s] * Eigen::Map<const Vec>(U + op.L.idx[s] * Dim).template cast<double>();
+  return Eigen::Map<const Vec>(U + i * Dim).template cast<double>().dot(Lu);
+}
+
+/// Rows [lo, hi] of B that arap_local_step wrote (empty: lo > hi).
+struct RowRange {
+  int lo = std::numeric_limits<int>::max();
+  int hi = -1;
+};
+
+/// Local step and right-hand side in one pass over cells [k0, k1), in chunks
+/// whose coefficients are read from memory once and reused from cache:
+///   M_k = sum_i u_i c_ki^T (eq. 5),  R_k = fit(M_k),  b_i += R_k c_ki (eq. 9),
+/// the last added into B (n by Dim, column-major) at rows where free[i];
+/// B null: energy only. U: n by Dim, row-major. fit(M, R, count) fits a run
+/// of rotations. Returns this range's share of E - rest_energy, that is
+/// -2 sum_k <R_k, M_k> (= -2 u.b), plus u.(L U) of its rows when the cells
+/// are L's rows (vertex cells; otherwise the caller adds that term).
+template <class Scalar, int Dim, class Fit>
+double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
+                       Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R, Fit&& fit,
+                       const unsigned char* free, double* B, RowRange& rows) {
+  using Vec = Eigen::Matrix<Scalar, Dim, 1>;
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
+  constexpr int kChunk = 128;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
   const std::size_t n = static_cast<std::size_t>(op.n);
-  double energy = 0;
-  for (int i = i0; i < i1; ++i) {
-    Vec b = Vec::Zero();
-    for (int s = op.vtx_ptr[i]; s < op.vtx_ptr[i + 1]; ++s)
-      b.noalias() += R[op.vtx_cell[s]] * Eigen::Map<const Vec>(&op.vtx_coef[s * Dim]);
-    VecD Lu = VecD::Zero();
-    for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s)
-      Lu += op.L_val[s] * Eigen::Map<const Vec>(U + op.L.idx[s] * Dim).template cast<double>();
-    const VecD u = Eigen::Map<const Vec>(U + i * Dim).template cast<double>();
-    const VecD bd = b.template cast<double>();
-    energy += u.dot(Lu - 2.0 * bd);
-    if (free[i])
-      for (int d = 0; d < Dim; ++d) B[i + d * n] = bd[d] + bfix[i + d * n];
+  double quadratic = 0, cross = 0;
+  int lo = rows.lo, hi = rows.hi;
+  for (int c0 = k0; c0 < k1; c0 += kChunk) {
+    const int c1 = std::min(k1, c0 + kChunk);
+    for (int k = c0; k < c1; ++k) {
+      Mat m = Mat::Zero();
+      for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s)
+        m.noalias() += Eigen::Map<const Vec>(U + op.cell_vtx[s] * Dim) *
+                       Eigen::Map<const Vec>(&op.cell_coef[s * Dim]).transpose();
+      M[k] = m;
+      if (op.cells_are_rows) quadratic += laplacian_row_quadratic(op, U, k);
+    }
+    fit(M + c0, R + c0, static_cast<std::size_t>(c1 - c0));
+    for (int k = c0; k < c1; ++k) {
+      cross += R[k].template cast<double>().cwiseProduct(M[k].template cast<double>()).sum();
+      if (!B) continue;
+      for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s) {
+        const int i = op.cell_vtx[s];
+        if (!free[i]) continue;
+        const Vec b = R[k] * Eigen::Map<const Vec>(&op.cell_coef[s * Dim]);
+        for (int d = 0; d < Dim; ++d) B[i + d * n] += static_cast<double>(b[d]);
+        lo = std::min(lo, i);
+        hi = std::max(hi, i);
+      }
+    }
   }
-  return energy;
+  rows.lo = lo;
+  rows.hi = hi;
+  return quadratic - 2.0 * cross;
 }
 
 }  // namespace deform::detail

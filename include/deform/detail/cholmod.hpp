@@ -9,10 +9,15 @@
 
 #include <cholmod.h>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <utility>
@@ -49,6 +54,8 @@ class CholmodLLT {
   CholmodLLT() { start(); }
   ~CholmodLLT() { release(); }
   CholmodLLT(const CholmodLLT&) = delete;
+  /// Below this size one thread factors as fast as two (the split costs a pass).
+  static constexpr Eigen::Index kMinSplitSize = 20000;
   CholmodLLT& operator=(const CholmodLLT&) = delete;
   CholmodLLT(CholmodLLT&& other) noexcept { start(); swap(other); }
   CholmodLLT& operator=(CholmodLLT&& other) noexcept {
@@ -60,6 +67,10 @@ class CholmodLLT {
   /// factor aside and commit it only on success (the old one stays usable).
   void swap(CholmodLLT& other) noexcept {
     std::swap(common_, other.common_);
+    std::swap(helper_common_, other.helper_common_);
+    std::swap(split_, other.split_);
+    split_work_.swap(other.split_work_);
+    std::swap(threads_, other.threads_);
     std::swap(factor_, other.factor_);
     std::swap(X_, other.X_);
     std::swap(Y_, other.Y_);
@@ -75,20 +86,56 @@ class CholmodLLT {
 
   void set_mode(CholmodMode mode) noexcept { mode_ = mode; }
   void set_ordering(CholmodOrdering ordering) noexcept { ordering_ = ordering; }
+  /// Threads of the numeric factorization; default 1. With 2 or more, a
+  /// simplicial factor of at least kMinSplitSize rows with an AMD-type
+  /// ordering is split into two independent halves (see analyze()).
+  void set_threads(int threads) noexcept { threads_ = threads; }
+  /// True when the last analysis split the matrix for a two-thread factorization.
+  bool is_split() const noexcept { return split_[1] > 0; }
   CholmodMode mode() const noexcept { return mode_; }
 
   /// Symbolic analysis (fill-reducing ordering) of the pattern of A.
   /// A: n by n, symmetric; only its lower triangle is read.
+  ///
+  /// With threads > 1 (set_threads), a mode other than Supernodal, an
+  /// ordering other than Metis and n >= kMinSplitSize, the graph of A is
+  /// first cut by a breadth-first level set into two halves that share no
+  /// edge plus the separating level (one step of nested dissection, George
+  /// 1973), and CAMD orders the halves first and the separator last. The two
+  /// halves' rows of the simplicial factor then depend on nothing outside
+  /// their half, so factorize() computes them in parallel. When no balanced
+  /// cut exists the usual analysis runs.
   Status analyze(const SparseMatrix& A) {
     if (A.rows() != A.cols()) return Status::invalid_input("CHOLMOD: matrix is not square");
     if (!A.isCompressed()) return Status::invalid_input("CHOLMOD: matrix is not compressed");
     free_factor();
+    cholmod_sparse a = view(A);
+    if (threads_ > 1 && mode_ != CholmodMode::Supernodal && ordering_ != CholmodOrdering::Metis &&
+        A.rows() >= kMinSplitSize) {
+      std::vector<int> perm;
+      int k1 = 0, k2 = 0;
+      if (split_ordering(A, perm, k1, k2)) {
+        common_.supernodal = CHOLMOD_SIMPLICIAL;
+        common_.nmethods = 1;
+        common_.method[0].ordering = CHOLMOD_GIVEN;
+        common_.postorder = 0;  // a postorder could interleave the halves
+        factor_ = cholmod_analyze_p(&a, perm.data(), nullptr, 0, &common_);
+        common_.postorder = 1;
+        if (factor_ && common_.status >= CHOLMOD_OK) {
+          split_[0] = k1;
+          split_[1] = k2;
+          n_ = A.rows();
+          ++analyses_;
+          return Status::Ok();
+        }
+        free_factor();
+      }
+    }
     common_.supernodal = mode_ == CholmodMode::Simplicial    ? CHOLMOD_SIMPLICIAL
                          : mode_ == CholmodMode::Supernodal ? CHOLMOD_SUPERNODAL
                                                              : CHOLMOD_AUTO;
     common_.nmethods = ordering_ == CholmodOrdering::Auto ? 0 : 1;
     common_.method[0].ordering = ordering_ == CholmodOrdering::Metis ? CHOLMOD_METIS : CHOLMOD_AMD;
-    cholmod_sparse a = view(A);
     factor_ = cholmod_analyze(&a, &common_);
     if (!factor_ || common_.status < CHOLMOD_OK) {
       free_factor();
@@ -105,7 +152,7 @@ class CholmodLLT {
     if (A.rows() != n_ || A.cols() != n_) return Status::invalid_input("CHOLMOD: size changed since analyze");
     numeric_ok_ = false;
     cholmod_sparse a = view(A);
-    const int ok = cholmod_factorize(&a, factor_, &common_);
+    const int ok = is_split() ? split_factorize(a) : cholmod_factorize(&a, factor_, &common_);
     ++factorizations_;
     if (!ok || common_.status == CHOLMOD_NOT_POSDEF ||
         static_cast<Eigen::Index>(factor_->minor) < n_) {
@@ -150,6 +197,14 @@ class CholmodLLT {
   /// the first call with a given k, no memory is allocated.
   Status solve(const double* B, double* X, Eigen::Index k) {
     if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
+    if (is_split() && !factor_->is_super && !factor_->is_ll && k >= 1 && k <= 3) {
+      const std::size_t size = static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
+      if (split_work_.size() != size) split_work_.assign(size, 0.0);
+      if (k == 1) split_solve<1>(B, X);
+      if (k == 2) split_solve<2>(B, X);
+      if (k == 3) split_solve<3>(B, X);
+      return Status::Ok();
+    }
     cholmod_dense b;
     b.nrow = static_cast<size_t>(n_);
     b.ncol = static_cast<size_t>(k);
@@ -210,6 +265,188 @@ class CholmodLLT {
   cholmod_common* common() noexcept { return &common_; }
 
  private:
+  /// Solve with a split LDL^T factor (CHOLMOD's simplicial layout: column j
+  /// holds D(j) first, then L(i, j) for i > j) and K right-hand sides, on two
+  /// threads: forward substitution on the two halves at once (their updates
+  /// of the separator's rows go to one buffer per half), the separator on
+  /// one thread, then back substitution on the halves at once. B, X: n by K,
+  /// column-major.
+  template <int K>
+  void split_solve(const double* B, double* X) {
+    const int n = static_cast<int>(n_), k1 = split_[0], k2 = split_[1], ns = n - k2;
+    const std::size_t N = static_cast<std::size_t>(n);
+    const int* Lp = static_cast<const int*>(factor_->p);
+    const int* Li = static_cast<const int*>(factor_->i);
+    const int* Lnz = static_cast<const int*>(factor_->nz);
+    const double* Lx = static_cast<const double*>(factor_->x);
+    const int* perm = static_cast<const int*>(factor_->Perm);
+    double* y = split_work_.data();  // n by K, row-major, in factor order
+    double* separator_updates[2] = {y + N * K, y + (N + static_cast<std::size_t>(ns)) * K};
+    auto forward = [&](int j0, int j1, double* updates) {  // unit L; rows >= k2 go to `updates` if given
+      for (int j = j0; j < j1; ++j) {
+        const double* yj = y + static_cast<std::size_t>(j) * K;
+        for (int p = Lp[j] + 1, end = Lp[j] + Lnz[j]; p < end; ++p) {
+          const int i = Li[p];
+          double* yi = updates && i >= k2 ? updates + static_cast<std::size_t>(i - k2) * K : y + static_cast<std::size_t>(i) * K;
+          for (int c = 0; c < K; ++c) yi[c] -= Lx[p] * yj[c];
+        }
+      }
+    };
+    auto backward = [&](int j0, int j1) {  // D^-1, then unit L^T
+      for (int j = j1 - 1; j >= j0; --j) {
+        double* yj = y + static_cast<std::size_t>(j) * K;
+        double acc[K];
+        for (int c = 0; c < K; ++c) acc[c] = yj[c] / Lx[Lp[j]];
+        for (int p = Lp[j] + 1, end = Lp[j] + Lnz[j]; p < end; ++p)
+          for (int c = 0; c < K; ++c) acc[c] -= Lx[p] * y[static_cast<std::size_t>(Li[p]) * K + c];
+        for (int c = 0; c < K; ++c) yj[c] = acc[c];
+      }
+    };
+    auto gather = [&](int j0, int j1) {
+      for (int j = j0; j < j1; ++j)
+        for (int c = 0; c < K; ++c) y[static_cast<std::size_t>(j) * K + c] = B[perm[j] + c * N];
+    };
+    auto scatter = [&](int j0, int j1) {
+      for (int j = j0; j < j1; ++j)
+        for (int c = 0; c < K; ++c) X[perm[j] + c * N] = y[static_cast<std::size_t>(j) * K + c];
+    };
+    auto half_forward = [&](int h) {
+      const int j0 = h == 0 ? 0 : k1, j1 = h == 0 ? k1 : k2;
+      gather(j0, j1);
+      std::fill(separator_updates[h], separator_updates[h] + static_cast<std::size_t>(ns) * K, 0.0);
+      forward(j0, j1, separator_updates[h]);
+    };
+    auto separator = [&] {
+      gather(k2, n);
+      for (std::size_t t = 0; t < static_cast<std::size_t>(ns) * K; ++t)
+        y[static_cast<std::size_t>(k2) * K + t] += separator_updates[0][t] + separator_updates[1][t];
+      forward(k2, n, nullptr);
+      backward(k2, n);
+      scatter(k2, n);
+    };
+    auto half_backward = [&](int h) {
+      const int j0 = h == 0 ? 0 : k1, j1 = h == 0 ? k1 : k2;
+      backward(j0, j1);
+      scatter(j0, j1);
+    };
+#ifdef _OPENMP
+#pragma omp parallel num_threads(2)
+    {
+      const int T = omp_get_num_threads(), t = omp_get_thread_num();
+      for (int h = t; h < 2; h += T) half_forward(h);
+#pragma omp barrier
+#pragma omp single
+      separator();
+      for (int h = t; h < 2; h += T) half_backward(h);
+    }
+#else
+    half_forward(0), half_forward(1), separator(), half_backward(0), half_backward(1);
+#endif
+  }
+
+  /// The cut of analyze(): perm orders half 1 (perm[0, k1)), half 2
+  /// (perm[k1, k2)) and the separator (perm[k2, n)). False when the graph
+  /// has no balanced breadth-first cut (then the caller orders as usual).
+  bool split_ordering(const SparseMatrix& A, std::vector<int>& perm, int& k1, int& k2) {
+    const int n = static_cast<int>(A.rows());
+    const int* ap = A.outerIndexPtr();
+    const int* ai = A.innerIndexPtr();
+    // Adjacency of the full symmetric pattern, diagonal left out.
+    std::vector<int> ptr(static_cast<std::size_t>(n) + 1, 0), adj;
+    for (int j = 0; j < n; ++j)
+      for (int t = ap[j]; t < ap[j + 1]; ++t)
+        if (ai[t] != j) ++ptr[ai[t] + 1], ++ptr[j + 1];
+    for (int i = 0; i < n; ++i) ptr[i + 1] += ptr[i];
+    adj.resize(static_cast<std::size_t>(ptr[n]));
+    {
+      std::vector<int> fill(ptr.begin(), ptr.end() - 1);
+      for (int j = 0; j < n; ++j)
+        for (int t = ap[j]; t < ap[j + 1]; ++t)
+          if (ai[t] != j) adj[fill[ai[t]]++] = j, adj[fill[j]++] = ai[t];
+    }
+    // Levels from a pseudo-peripheral vertex: the farthest from a first sweep.
+    std::vector<int> level(static_cast<std::size_t>(n)), queue(static_cast<std::size_t>(n));
+    auto sweep = [&](int root) {
+      std::fill(level.begin(), level.end(), -1);
+      int head = 0, tail = 0;
+      level[root] = 0;
+      queue[tail++] = root;
+      while (head < tail) {
+        const int v = queue[head++];
+        for (int t = ptr[v]; t < ptr[v + 1]; ++t)
+          if (level[adj[t]] < 0) level[adj[t]] = level[v] + 1, queue[tail++] = adj[t];
+      }
+      return queue[tail - 1];
+    };
+    int root = 0;
+    while (root < n && ptr[root + 1] == ptr[root]) ++root;
+    if (root == n) return false;
+    const int far = sweep(root);
+    sweep(far);
+    const int depth = 1 + *std::max_element(level.begin(), level.end());
+    std::vector<int> count(static_cast<std::size_t>(depth), 0);
+    int unreached = 0;  // other components: they join half 1
+    for (int v = 0; v < n; ++v) level[v] < 0 ? ++unreached : ++count[level[v]];
+    // The separating level that balances the halves best.
+    int best = -1;
+    long best_gap = n;
+    for (int l = 0, below = unreached; l < depth; below += count[l], ++l) {
+      const long gap = std::labs(static_cast<long>(below) - (n - below - count[l]));
+      if (gap < best_gap) best_gap = gap, best = l;
+    }
+    int n1 = unreached, ns = count[best];
+    for (int l = 0; l < best; ++l) n1 += count[l];
+    const int n2 = n - n1 - ns;
+    if (std::min(n1, n2) < n / 4 || ns > n / 16) return false;  // lopsided or a fat cut: not worth it
+    std::vector<int> member(static_cast<std::size_t>(n));
+    for (int v = 0; v < n; ++v) member[v] = level[v] < best ? 0 : level[v] == best ? 2 : 1;
+    perm.resize(static_cast<std::size_t>(n));
+    cholmod_sparse a = view(A);
+    if (!cholmod_camd(&a, nullptr, 0, member.data(), perm.data(), &common_) || common_.status < CHOLMOD_OK) return false;
+    k1 = n1;
+    k2 = n1 + n2;
+    return true;
+  }
+
+  /// Numeric LDL^T of a split analysis: rows of the two halves on two
+  /// threads (cholmod_rowfac on disjoint row ranges: each row reads and
+  /// writes only columns of its own half), then the separator's rows.
+  int split_factorize(cholmod_sparse& a) {
+    int* perm = static_cast<int*>(factor_->Perm);
+    cholmod_sparse* C = cholmod_ptranspose(&a, 2, perm, nullptr, 0, &common_);  // A(p, p)', upper
+    if (!C) return 0;
+    if (factor_->xtype == CHOLMOD_PATTERN) {
+      cholmod_change_factor(CHOLMOD_REAL, 0, 0, 0, 1, factor_, &common_);
+    } else {  // refactorization: empty every column, as rowfac does for a full range
+      factor_->minor = static_cast<size_t>(n_);
+      int* nz = static_cast<int*>(factor_->nz);
+      std::fill(nz, nz + n_, 1);
+    }
+    int ok = common_.status >= CHOLMOD_OK;
+    double beta[2] = {0, 0};
+    const size_t k1 = static_cast<size_t>(split_[0]), k2 = static_cast<size_t>(split_[1]);
+    if (ok) {
+      int ok1 = 1, ok2 = 1;
+#ifdef _OPENMP
+#pragma omp parallel sections num_threads(2)
+      {
+#pragma omp section
+        ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_);
+#pragma omp section
+        ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_);
+      }
+#else
+      ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_);
+      ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_);
+#endif
+      if (helper_common_.status == CHOLMOD_NOT_POSDEF) common_.status = CHOLMOD_NOT_POSDEF;
+      ok = ok1 && ok2 && helper_common_.status >= CHOLMOD_OK;
+      if (ok && common_.status >= CHOLMOD_OK) ok = cholmod_rowfac(C, nullptr, beta, k2, static_cast<size_t>(n_), factor_, &common_);
+    }
+    cholmod_free_sparse(&C, &common_);
+    return ok;
+  }
+
   template <class Column>
   Status apply_row_modifications(const std::vector<int>& deleted, const std::vector<int>& added, Column& column) {
     if (factor_->is_super || factor_->is_ll) {
@@ -263,9 +500,11 @@ class CholmodLLT {
   }
 
   void start() {
-    cholmod_start(&common_);
-    common_.print = 0;  // the library never prints
-    common_.error_handler = nullptr;
+    for (cholmod_common* c : {&common_, &helper_common_}) {
+      cholmod_start(c);
+      c->print = 0;  // the library never prints
+      c->error_handler = nullptr;
+    }
   }
   void free_factor() {
     if (factor_) cholmod_free_factor(&factor_, &common_);
@@ -275,10 +514,12 @@ class CholmodLLT {
     factor_ = nullptr;
     numeric_ok_ = false;
     n_ = 0;
+    split_[0] = split_[1] = 0;
   }
   void release() {
     free_factor();
     cholmod_finish(&common_);
+    cholmod_finish(&helper_common_);
   }
   Status failure(const char* what) const {
     const bool oom = common_.status == CHOLMOD_OUT_OF_MEMORY || common_.status == CHOLMOD_TOO_LARGE;
@@ -305,6 +546,10 @@ class CholmodLLT {
   }
 
   cholmod_common common_{};
+  cholmod_common helper_common_{};  // the second thread's workspace in split_factorize()
+  int split_[2] = {0, 0};           // rows [0, split_[0]), [split_[0], split_[1]): the two halves
+  std::vector<double> split_work_;  // split_solve(): right-hand sides in factor order, separator updates
+  int threads_ = 1;
   cholmod_factor* factor_ = nullptr;
   cholmod_dense* X_ = nullptr;
   cholmod_dense* Y_ = nullptr;

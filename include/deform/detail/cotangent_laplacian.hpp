@@ -52,24 +52,19 @@ inline CsrPattern simplex_adjacency(const int* S, std::size_t ns, int nv, int n)
   return P;
 }
 
-/// Adds scale * w_e (x_i - x_j)^2 for every simplex edge to the Laplacian
-/// values `val` (aligned with P.idx): L_ii += s w, L_ij -= s w.
-/// w: ns * simplex_edge_count(nv) edge weights (kTriangleEdges / kTetEdges order).
-inline void add_simplex_laplacian(const CsrPattern& P, const int* S, std::size_t ns, int nv, const double* w,
-                                  double scale, std::vector<double>& val) {
-  const int ne = simplex_edge_count(nv);
-  for (std::size_t s = 0; s < ns; ++s) {
-    const int* c = S + s * static_cast<std::size_t>(nv);
-    for (int e = 0; e < ne; ++e) {
-      const double we = scale * w[s * static_cast<std::size_t>(ne) + static_cast<std::size_t>(e)];
-      if (we == 0) continue;
-      const int i = c[simplex_edge(nv, e)[0]], j = c[simplex_edge(nv, e)[1]];
-      val[P.find(i, i)] += we;
-      val[P.find(j, j)] += we;
-      val[P.find(i, j)] -= we;
-      val[P.find(j, i)] -= we;
-    }
-  }
+/// Slots of every corner pair of one simplex: slot[a * nv + b] = P.find(c[a], c[b]).
+inline void simplex_slots(const CsrPattern& P, const int* c, int nv, int* slot) {
+  for (int a = 0; a < nv; ++a)
+    for (int b = 0; b < nv; ++b) slot[a * nv + b] = P.find(c[a], c[b]);
+}
+
+/// Adds scale * w (x_i - x_j)^2 of one simplex edge (corners a, b) to the
+/// Laplacian values `val` (aligned with P.idx): L_ii += s w, L_ij -= s w.
+inline void add_edge_laplacian(const int* slot, int nv, int a, int b, double scaled_weight, std::vector<double>& val) {
+  val[slot[a * nv + a]] += scaled_weight;
+  val[slot[b * nv + b]] += scaled_weight;
+  val[slot[a * nv + b]] -= scaled_weight;
+  val[slot[b * nv + a]] -= scaled_weight;
 }
 
 }  // namespace deform::detail

@@ -55,10 +55,25 @@ std::vector<HalfEdge> sorted_half_edges(const Eigen::MatrixBase<DF>& F, Eigen::I
       h.push_back({(lo << 32) | hi, a, b, static_cast<int>(f)});
     }
   }
-  std::sort(h.begin(), h.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.key < y.key || (x.key == y.key && x.face < y.face);
-  });
-  return h;
+  // Linear time: a stable counting sort by the lower vertex keeps faces in
+  // order, then each vertex's short run is insertion-sorted by the upper one.
+  const size_t n = static_cast<size_t>(std::max<Eigen::Index>(n_vertices, 0));
+  std::vector<size_t> start(n + 1, 0);
+  for (const HalfEdge& e : h) ++start[(e.key >> 32) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<HalfEdge> sorted(h.size());
+  std::vector<size_t> next(start.begin(), start.end() - 1);
+  for (const HalfEdge& e : h) sorted[next[e.key >> 32]++] = e;
+  const auto by_key = [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; };
+  for (size_t v = 0; v < n; ++v) {
+    if (start[v + 1] - start[v] > 32) {  // a high-degree vertex (a fan): no quadratic run
+      std::stable_sort(sorted.begin() + start[v], sorted.begin() + start[v + 1], by_key);
+      continue;
+    }
+    for (size_t i = start[v] + 1; i < start[v + 1]; ++i)
+      for (size_t j = i; j > start[v] && by_key(sorted[j], sorted[j - 1]); --j) std::swap(sorted[j], sorted[j - 1]);
+  }
+  return sorted;
 }
 
 /// Calls visit(first, last) for each run of half edges sharing an edge.
