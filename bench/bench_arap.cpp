@@ -18,10 +18,26 @@
 
 namespace {
 
-const char* variant_name(deform::CholmodMode mode, deform::CholmodOrdering ordering) {
-  if (ordering == deform::CholmodOrdering::Metis) return "simplicial-metis";
-  return mode == deform::CholmodMode::Simplicial ? "simplicial" : "supernodal";
-}
+/// A factorization set-up the bench compares: CHOLMOD mode, ordering and
+/// whether threads are on (with two or more, an AMD-type simplicial factor
+/// is split for a two-thread factorization and solve).
+struct Variant {
+  const char* name;
+  deform::CholmodMode mode;
+  deform::CholmodOrdering ordering;
+  bool parallel;
+  void apply(deform::ArapOptions& o) const {
+    o.cholmod_mode = mode;
+    o.ordering = ordering;
+    o.parallel = parallel;
+  }
+};
+
+const Variant kVariants[] = {
+    {"split", deform::CholmodMode::Auto, deform::CholmodOrdering::Auto, true},  // the defaults
+    {"simplicial-1t", deform::CholmodMode::Simplicial, deform::CholmodOrdering::Auto, false},
+    {"supernodal", deform::CholmodMode::Supernodal, deform::CholmodOrdering::Auto, true},
+    {"simplicial-metis", deform::CholmodMode::Simplicial, deform::CholmodOrdering::Metis, true}};
 
 /// Median time of compute() on a new solver each time (a second compute()
 /// on the same solver with the same problem only updates handles); the
@@ -110,19 +126,12 @@ int main(int argc, char** argv) {
       const int reps = nV <= 20000 ? 5 : nV <= 200000 ? 3 : 1;
       std::printf("== %s: %d vertices, %d faces, %zu handles\n", s.name.c_str(), nV, static_cast<int>(s.F.rows()), s.h.size());
 
-      // Simplicial vs supernodal (AMD or CHOLMOD's choice of ordering), and
-      // simplicial on a METIS ordering: precompute, iteration, solve floor.
+      // Each factorization set-up (kVariants): precompute, iteration, solve floor.
       double best_iter = 1e300;
-      deform::CholmodMode best_mode = deform::CholmodMode::Simplicial;
-      deform::CholmodOrdering best_ordering = deform::CholmodOrdering::Auto;
-      const std::pair<deform::CholmodMode, deform::CholmodOrdering> variants[] = {
-          {deform::CholmodMode::Simplicial, deform::CholmodOrdering::Auto},
-          {deform::CholmodMode::Supernodal, deform::CholmodOrdering::Auto},
-          {deform::CholmodMode::Simplicial, deform::CholmodOrdering::Metis}};
-      for (const auto& [mode, ordering] : variants) {
+      const Variant* best = &kVariants[0];
+      for (const Variant& variant : kVariants) {
         deform::ArapOptions o;
-        o.cholmod_mode = mode;
-        o.ordering = ordering;
+        variant.apply(o);
         o.max_iterations = K;
         o.tolerance = 0;
         deform::ArapSolver<double, 3> solver;
@@ -139,11 +148,11 @@ int main(int argc, char** argv) {
         }
         const double it = bench::median(per);
         const double floor = bench::median_time(2 * reps + 1, [&] { solver.repeat_global_step(); });
-        const char* mname = variant_name(mode, ordering);
+        const char* mname = variant.name;
         std::printf("  %-10s precompute %8.4f s  iteration %8.3f ms  solve floor %8.3f ms  (x%.2f)\n", mname, pre,
                     1e3 * it, 1e3 * floor, it / floor);
         modes.row(kind, nV, mname, pre, it, floor, it / floor, solver.factor_nonzeros());
-        if (it < best_iter) best_iter = it, best_mode = mode, best_ordering = ordering;
+        if (it < best_iter) best_iter = it, best = &variant;
       }
 
       // Plain vs Anderson to the 1e-6 tolerance, with the better mode.
@@ -154,8 +163,7 @@ int main(int argc, char** argv) {
       int plain_iterations = 0;
       for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson}) {
         deform::ArapOptions o;
-        o.cholmod_mode = best_mode;
-        o.ordering = best_ordering;
+        best->apply(o);
         o.acceleration = acc;
         o.max_iterations = cap;
         o.tolerance = 1e-6;
@@ -169,7 +177,7 @@ int main(int argc, char** argv) {
         std::printf("  %-8s %5d iterations%s, %8.3f ms/iteration, %8.3f s to tol, energy %.6g (after %d: %.6g), rejected %d\n",
                     aname, r.iterations, r.converged ? "" : " (cap)", 1e3 * per_it, r.time_history.back(), r.energy, K,
                     eK, r.rejected_accelerations);
-        conv.row(kind, nV, aname, variant_name(best_mode, best_ordering), pre, per_it,
+        conv.row(kind, nV, aname, best->name, pre, per_it,
                  r.iterations, r.time_history.back(), r.energy, eK);
         for (std::size_t i = 0; i < r.energy_history.size(); ++i)
           hist.row(kind, nV, aname, i + 1, r.time_history[i], r.energy_history[i]);
@@ -186,8 +194,7 @@ int main(int argc, char** argv) {
       // Changing the handles: compute again with one more / one fewer.
       {
         deform::ArapOptions o;
-        o.cholmod_mode = best_mode;
-        o.ordering = best_ordering;
+        best->apply(o);
         deform::ArapSolver<double, 3> solver;
         const double full = fresh_compute_time(reps, solver, s.V, s.F, s.h, o);
         // compute() with the same mesh and options updates rows of the factor;
@@ -216,8 +223,7 @@ int main(int argc, char** argv) {
       int conv_iters = 0;
       if (nV <= 2000) {  // a converged shape to compare with libigl's
         deform::ArapOptions o;
-        o.cholmod_mode = best_mode;
-        o.ordering = best_ordering;
+        best->apply(o);
         o.max_iterations = std::min(2 * plain_iterations + 200, 5000);
         o.tolerance = 0;
         deform::ArapSolver<double, 3> solver;
