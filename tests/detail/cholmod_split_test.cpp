@@ -46,8 +46,11 @@ SpMat full(const SpMat& lower) { return SpMat(lower.selfadjointView<Eigen::Lower
 TEST_CASE("CHOLMOD split factor on two threads solves like the one-thread factor") {
   const SpMat A = grid_laplacian(150, 0.01);  // 22,500 rows
   const SpMat Af = full(A);
+  const bool supernodal = GENERATE(false, true);  // large sizes: supernodal, then converted for the split solve
+  CAPTURE(supernodal);
   CholmodLLT one, two;
   two.set_threads(2);
+  if (supernodal) two.set_supernodal_split_size(10000);
   REQUIRE(one.compute(A).ok());
   REQUIRE(two.compute(A).ok());
   CHECK_FALSE(one.is_split());

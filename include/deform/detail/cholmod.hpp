@@ -55,7 +55,11 @@ class CholmodLLT {
   ~CholmodLLT() { release(); }
   CholmodLLT(const CholmodLLT&) = delete;
   /// Below this size one thread factors as fast as two (the split costs a pass).
-  static constexpr Eigen::Index kMinSplitSize = 20000;
+  static constexpr Eigen::Index kMinSplitSize = 4096;
+  /// From this size a split factor is computed supernodal (BLAS-3, one
+  /// thread plus BLAS's) and then converted to the simplicial form that the
+  /// two-thread solve runs on: up-looking rows cost more than that there.
+  static constexpr Eigen::Index kSupernodalSplitSize = 300000;
   CholmodLLT& operator=(const CholmodLLT&) = delete;
   CholmodLLT(CholmodLLT&& other) noexcept { start(); swap(other); }
   CholmodLLT& operator=(CholmodLLT&& other) noexcept {
@@ -71,6 +75,7 @@ class CholmodLLT {
     std::swap(split_, other.split_);
     split_work_.swap(other.split_work_);
     std::swap(threads_, other.threads_);
+    std::swap(supernodal_split_size_, other.supernodal_split_size_);
     std::swap(factor_, other.factor_);
     std::swap(X_, other.X_);
     std::swap(Y_, other.Y_);
@@ -90,6 +95,9 @@ class CholmodLLT {
   /// simplicial factor of at least kMinSplitSize rows with an AMD-type
   /// ordering is split into two independent halves (see analyze()).
   void set_threads(int threads) noexcept { threads_ = threads; }
+  /// Size from which Auto mode computes a split factor supernodal; default
+  /// kSupernodalSplitSize (tests lower it).
+  void set_supernodal_split_size(Eigen::Index n) noexcept { supernodal_split_size_ = n; }
   /// True when the last analysis split the matrix for a two-thread factorization.
   bool is_split() const noexcept { return split_[1] > 0; }
   CholmodMode mode() const noexcept { return mode_; }
@@ -103,8 +111,10 @@ class CholmodLLT {
   /// edge plus the separating level (one step of nested dissection, George
   /// 1973), and CAMD orders the halves first and the separator last. The two
   /// halves' rows of the simplicial factor then depend on nothing outside
-  /// their half, so factorize() computes them in parallel. When no balanced
-  /// cut exists the usual analysis runs.
+  /// their half, so factorize() computes them in parallel (from
+  /// kSupernodalSplitSize rows in Auto mode: one supernodal factorization
+  /// instead) and solve() runs the two halves at once. When no balanced cut
+  /// exists the usual analysis runs.
   Status analyze(const SparseMatrix& A) {
     if (A.rows() != A.cols()) return Status::invalid_input("CHOLMOD: matrix is not square");
     if (!A.isCompressed()) return Status::invalid_input("CHOLMOD: matrix is not compressed");
@@ -115,7 +125,8 @@ class CholmodLLT {
       std::vector<int> perm;
       int k1 = 0, k2 = 0;
       if (split_ordering(A, perm, k1, k2)) {
-        common_.supernodal = CHOLMOD_SIMPLICIAL;
+        const bool super = mode_ == CholmodMode::Auto && A.rows() >= supernodal_split_size_;
+        common_.supernodal = super ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
         common_.nmethods = 1;
         common_.method[0].ordering = CHOLMOD_GIVEN;
         common_.postorder = 0;  // a postorder could interleave the halves
@@ -152,7 +163,13 @@ class CholmodLLT {
     if (A.rows() != n_ || A.cols() != n_) return Status::invalid_input("CHOLMOD: size changed since analyze");
     numeric_ok_ = false;
     cholmod_sparse a = view(A);
-    const int ok = is_split() ? split_factorize(a) : cholmod_factorize(&a, factor_, &common_);
+    int ok;
+    if (is_split() && factor_->is_super) {  // large: supernodal, then the split solve's simplicial LDL^T
+      ok = cholmod_factorize(&a, factor_, &common_);
+      if (ok && common_.status == CHOLMOD_OK) ok = cholmod_change_factor(CHOLMOD_REAL, 0, 0, 1, 1, factor_, &common_);
+    } else {
+      ok = is_split() ? split_factorize(a) : cholmod_factorize(&a, factor_, &common_);
+    }
     ++factorizations_;
     if (!ok || common_.status == CHOLMOD_NOT_POSDEF ||
         static_cast<Eigen::Index>(factor_->minor) < n_) {
@@ -550,6 +567,7 @@ class CholmodLLT {
   int split_[2] = {0, 0};           // rows [0, split_[0]), [split_[0], split_[1]): the two halves
   std::vector<double> split_work_;  // split_solve(): right-hand sides in factor order, separator updates
   int threads_ = 1;
+  Eigen::Index supernodal_split_size_ = kSupernodalSplitSize;
   cholmod_factor* factor_ = nullptr;
   cholmod_dense* X_ = nullptr;
   cholmod_dense* Y_ = nullptr;
