@@ -77,14 +77,17 @@ struct ArapOptions {
   ArapAcceleration acceleration = ArapAcceleration::None;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
-  /// CHOLMOD factorization; default Auto (CHOLMOD decides from the analysis).
+  /// CHOLMOD factorization; default Auto: with threads, the split factor
+  /// (simplicial, supernodal from 300k vertices); else CHOLMOD's choice.
   CholmodMode cholmod_mode = CholmodMode::Auto;
   /// Fill-reducing ordering; default Auto. Metis: slower compute(), faster
   /// iterations (less fill), for many solves on one factor.
   CholmodOrdering ordering = CholmodOrdering::Auto;
-  /// Run the local step and right-hand side with OpenMP; default true.
-  /// On an oversubscribed machine (more busy threads than cores) the
-  /// threads' wake-ups cost more than they save: set false there.
+  /// Use OpenMP threads; default true. The local step and right-hand side
+  /// run on `threads` threads; from 4096 vertices the factor is split in two
+  /// halves that two threads factor and solve at once (CholmodLLT::analyze;
+  /// Auto mode and an AMD-type ordering). On an oversubscribed machine (more
+  /// busy threads than cores) wake-ups cost more than they save: set false.
   bool parallel = true;
   /// OpenMP threads; 0 (default) uses omp_get_max_threads().
   int threads = 0;
