@@ -86,7 +86,7 @@ struct ArapOptions {
   /// Use OpenMP threads; default true. The local step and right-hand side
   /// run on `threads` threads; from 4096 vertices the factor is split in two
   /// halves that two threads factor and solve at once (CholmodLLT::analyze;
-  /// Auto mode and an AMD-type ordering). On an oversubscribed machine (more
+  /// Auto or Simplicial mode, AMD-type ordering). On an oversubscribed machine (more
   /// busy threads than cores) wake-ups cost more than they save: set false.
   bool parallel = true;
   /// OpenMP threads; 0 (default) uses omp_get_max_threads().
