@@ -190,6 +190,9 @@ bool soak_arap(int n_target, int solves, int max_iterations, bench::Csv& csv, be
     std::fprintf(stderr, "[soak] ARAP compute failed: %s\n", solver.info().to_string().c_str());
     return false;
   }
+  // Energies near the rest pose are rounding noise of size eps * sum w |e|^2
+  // (the energy of U = 2 V), so the monotonicity check allows that much.
+  const double noise = 1e-12 * solver.energy(2.0 * V);
   Soak soak("arap", V.rows(), solves, 10, progress);
   Eigen::MatrixXd U = V, P(nh, 3);
   const double pi = std::acos(-1.0);
@@ -210,7 +213,7 @@ bool soak_arap(int n_target, int solves, int max_iterations, bench::Csv& csv, be
     else if (!U.allFinite()) why = "non-finite U";
     else if (!std::isfinite(r.energy) || !std::isfinite(r.initial_energy)) why = "non-finite energy";
     else if (r.iterations != max_iterations) why = "iteration count";
-    else if (r.energy > r.initial_energy * (1 + 1e-9) + 1e-14) why = "energy rose above the initial guess's";
+    else if (r.energy > r.initial_energy * (1 + 1e-9) + noise) why = "energy rose above the initial guess's";
     else if (solver.factorizations() != 1) why = "refactored";
     else
       for (Eigen::Index j = 0; j < nh; ++j)
