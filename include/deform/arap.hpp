@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <functional>
 #include <limits>
 #include <numeric>
@@ -131,6 +132,37 @@ struct ArapResult {
 };
 
 namespace detail {
+
+/// Runs a() and b(), at once on two OpenMP threads when `parallel`; an
+/// exception from either is rethrown here after both have finished.
+template <class A, class B>
+void run_both(bool parallel, A&& a, B&& b) {
+  std::exception_ptr error[2];
+  auto run = [&](int which) {
+    try {
+      which == 0 ? a() : b();
+    } catch (...) {
+      error[which] = std::current_exception();
+    }
+  };
+#ifdef _OPENMP
+  if (parallel) {
+#pragma omp parallel sections num_threads(2)
+    {
+#pragma omp section
+      run(0);
+#pragma omp section
+      run(1);
+    }
+  } else
+#endif
+  {
+    (void)parallel;
+    run(0), run(1);
+  }
+  for (const std::exception_ptr& e : error)
+    if (e) std::rethrow_exception(e);
+}
 
 inline int arap_thread_count(const ArapOptions& o) {
 #ifdef _OPENMP
@@ -567,7 +599,8 @@ class ArapSolver {
     m.handle_act.resize(handles.size());
     for (std::size_t h = 0; h < handles.size(); ++h) m.handle_act[h] = glob2act[handles[h]];
 
-    detail::build_arap_operator<Scalar, Dim>(model, Sa.data(), Sa.size() / nv, nv, wa.data(), m.rest.data(), na, m.op);
+    const std::size_t n_active_simplices = Sa.size() / nv;
+    detail::build_arap_laplacian<Scalar, Dim>(model, Sa.data(), n_active_simplices, nv, wa.data(), na, m.op);
 
     // The system: L on free rows and columns, identity on fixed ones (lower triangle, CSC).
     const auto& P = m.op.L;
@@ -597,12 +630,51 @@ class ArapSolver {
     m.llt.set_mode(o.cholmod_mode);
     m.llt.set_ordering(o.ordering);
     m.llt.set_threads(detail::arap_thread_count(o));
+    // The analysis runs on one thread: the cells, the per-solve buffers and
+    // the mesh notes are built beside it.
+    Status fs = Status::Ok();
+    std::size_t non_manifold = 0;
+    std::pair<int, int> first_non_manifold{std::numeric_limits<int>::max(), 0};
+    auto cells = [&] {
+      detail::build_arap_cells<Scalar, Dim>(model, Sa.data(), n_active_simplices, nv, wa.data(), m.rest.data(), m.op);
+      m.V_in.resize(static_cast<std::size_t>(n) * Dim);
+      for (int i = 0; i < n; ++i)
+        for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
+      m.F_in = std::move(S);
+      const std::size_t nd = static_cast<std::size_t>(na) * Dim;
+      m.ws.size_for(detail::arap_thread_count(o), nd);
+      m.x.assign(nd, Scalar(0));
+      m.x0.assign(nd, Scalar(0));
+      m.g.assign(nd, Scalar(0));
+      m.B.assign(nd, 0.0);
+      m.X.assign(nd, 0.0);
+      m.bfix.assign(nd, 0.0);
+      m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
+      m.R.assign(m.M.size(), Mat::Identity());
+      if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
+      if (nv != 3) return;
+      // Triangles per edge of the problem, counted on L's slots (no sort).
+      std::vector<unsigned char> uses(m.op.L.idx.size(), 0);
+      for (std::size_t s = 0; s < Sa.size(); s += 3)
+        for (int e = 0; e < 3; ++e) {
+          const int a = Sa[s + e], b = Sa[s + (e + 1) % 3];
+          unsigned char& u = uses[m.op.L.find(std::min(a, b), std::max(a, b))];
+          if (u < 3 && ++u == 3) {
+            ++non_manifold;
+            const int ga = m.act2glob[a], gb = m.act2glob[b];
+            first_non_manifold = std::min(first_non_manifold, std::make_pair(std::min(ga, gb), std::max(ga, gb)));
+          }
+        }
+    };
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
-      Status fs = m.llt.compute(A);
+      detail::run_both(detail::arap_thread_count(o) > 1 && na >= 4096, [&] { fs = m.llt.analyze(A); }, cells);
+      if (fs.ok()) fs = m.llt.factorize(A);
       if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)
         return Status(fs.code(), "ARAP: " + fs.message() + ": negative cotangent weights (obtuse simplices) make the "
                                  "Laplacian indefinite on the free vertices; set ArapOptions::clamp_negative_weights");
       if (!fs.ok()) return Status(fs.code(), "ARAP: " + fs.message());
+    } else {
+      cells();
     }
 
     m.n_input = n;
@@ -615,44 +687,13 @@ class ArapSolver {
     m.comp_anchors = std::move(comp_anchors);
     m.comp_excluded = std::move(excluded);
     m.in_problem = std::move(in_problem);
-    m.V_in.resize(static_cast<std::size_t>(n) * Dim);
-    for (int i = 0; i < n; ++i)
-      for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
-    m.F_in = std::move(S);
-    m.threads = detail::arap_thread_count(o);
-    m.ws.size_for(m.threads, static_cast<std::size_t>(na) * Dim);
     m.degenerate = degenerate;
-    const std::size_t nd = static_cast<std::size_t>(na) * Dim;
-    m.x.assign(nd, Scalar(0));
-    m.x0.assign(nd, Scalar(0));
-    m.g.assign(nd, Scalar(0));
-    m.B.assign(nd, 0.0);
-    m.X.assign(nd, 0.0);
-    m.bfix.assign(nd, 0.0);
-    m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
-    m.R.assign(m.M.size(), Mat::Identity());
-    if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
+    m.threads = detail::arap_thread_count(o);
 
     std::string note;
-    if (nv == 3) {
-      // Triangles per edge of the problem, counted on L's slots (no sort).
-      std::vector<unsigned char> uses(m.op.L.idx.size(), 0);
-      std::size_t non_manifold = 0;
-      std::pair<int, int> first{std::numeric_limits<int>::max(), 0};
-      for (std::size_t s = 0; s < Sa.size(); s += 3)
-        for (int e = 0; e < 3; ++e) {
-          const int a = Sa[s + e], b = Sa[s + (e + 1) % 3];
-          unsigned char& u = uses[m.op.L.find(std::min(a, b), std::max(a, b))];
-          if (u < 3 && ++u == 3) {
-            ++non_manifold;
-            const int ga = m.act2glob[a], gb = m.act2glob[b];
-            first = std::min(first, std::make_pair(std::min(ga, gb), std::max(ga, gb)));
-          }
-        }
-      if (non_manifold)
-        note += to_string(non_manifold) + " non-manifold edges (first: " + to_string(first.first) + "-" +
-                to_string(first.second) + ") handled as ordinary edges";
-    }
+    if (non_manifold)
+      note += to_string(non_manifold) + " non-manifold edges (first: " + to_string(first_non_manifold.first) + "-" +
+              to_string(first_non_manifold.second) + ") handled as ordinary edges";
     if (!note.empty() && degenerate) note += "; ";
     if (degenerate)
       note += "skipped " + to_string(degenerate) + " degenerate simplices (first: F row " + to_string(first_degenerate) + ")";

@@ -43,18 +43,34 @@ struct ArapOperator {
   double rest_energy = 0;               ///< tr(V^T L V)
 };
 
-/// Builds the operator of simplices S (ns by nv, flattened, indices < n) with
-/// edge weights w (ns * simplex_edge_count(nv)) and rest positions V (n by
-/// Dim, row-major, double).
+/// First half of the operator of simplices S (ns by nv, flattened, indices
+/// < n) with edge weights w (ns * simplex_edge_count(nv)): L's pattern and
+/// values, all that the factorization needs.
 template <class Scalar, int Dim>
-void build_arap_operator(CellModel model, const int* S, std::size_t ns, int nv, const double* w, const double* V,
-                         int n, ArapOperator<Scalar, Dim>& op) {
-  using Vec = Eigen::Matrix<double, Dim, 1>;
+void build_arap_laplacian(CellModel model, const int* S, std::size_t ns, int nv, const double* w, int n,
+                          ArapOperator<Scalar, Dim>& op) {
   const int ne = simplex_edge_count(nv);
   op.n = n;
   op.L = simplex_adjacency(S, ns, nv, n);
   op.L_val.assign(op.L.idx.size(), 0.0);
   const double multiplicity = cell_multiplicity(model, nv);
+  int slot[16];  // corner pairs of one simplex -> slots of L
+  for (std::size_t s = 0; s < ns; ++s) {
+    simplex_slots(op.L, S + s * nv, nv, slot);
+    for (int e = 0; e < ne; ++e)
+      if (w[s * ne + e] != 0)
+        add_edge_laplacian(slot, nv, simplex_edge(nv, e)[0], simplex_edge(nv, e)[1], multiplicity * w[s * ne + e], op.L_val);
+  }
+}
+
+/// Second half, after build_arap_laplacian: the cells and their
+/// coefficients, and the rest energy. V: n by Dim rest positions, row-major.
+template <class Scalar, int Dim>
+void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, const double* w, const double* V,
+                      ArapOperator<Scalar, Dim>& op) {
+  using Vec = Eigen::Matrix<double, Dim, 1>;
+  const int ne = simplex_edge_count(nv);
+  const int n = op.n;
   const bool vertex_cells = model != CellModel::Elements;
   op.n_cells = vertex_cells ? n : static_cast<int>(ns);
   op.cells_are_rows = vertex_cells;
@@ -68,15 +84,14 @@ void build_arap_operator(CellModel model, const int* S, std::size_t ns, int nv, 
   }
   std::vector<double> coef(op.cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
   auto add = [&](int slot, const Vec& x) { Eigen::Map<Vec>(&coef[static_cast<std::size_t>(slot) * Dim]) += x; };
-  int slot[16];  // corner pairs of one simplex -> slots of L
+  int slot[16];
   for (std::size_t s = 0; s < ns; ++s) {
     const int* c = S + s * nv;
-    simplex_slots(op.L, c, nv, slot);
+    if (vertex_cells) simplex_slots(op.L, c, nv, slot);
     for (int e = 0; e < ne; ++e) {
       const double we = w[s * ne + e];
       if (we == 0) continue;
       const int a = simplex_edge(nv, e)[0], b = simplex_edge(nv, e)[1];
-      add_edge_laplacian(slot, nv, a, b, multiplicity * we, op.L_val);
       const Vec d = we * (Eigen::Map<const Vec>(V + c[a] * Dim) - Eigen::Map<const Vec>(V + c[b] * Dim));
       if (model == CellModel::Elements) {
         add(static_cast<int>(s) * nv + a, d), add(static_cast<int>(s) * nv + b, -d);
