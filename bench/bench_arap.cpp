@@ -123,7 +123,7 @@ int main(int argc, char** argv) {
     for (int n : sizes) {
       const Scene s = make_scene(kind, n);
       const int nV = static_cast<int>(s.V.rows());
-      const int reps = nV <= 20000 ? 5 : nV <= 200000 ? 3 : 1;
+      const int reps = nV <= 200000 ? 5 : 1;  // as bench/peer_igl_arap.py
       std::printf("== %s: %d vertices, %d faces, %zu handles\n", s.name.c_str(), nV, static_cast<int>(s.F.rows()), s.h.size());
 
       // Each factorization set-up (kVariants): precompute, iteration, solve floor.

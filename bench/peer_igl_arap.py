@@ -84,15 +84,21 @@ def main():
         K = int(s["K"])
         n = V.shape[0]
 
-        data = igl.ARAPData()
-        data.energy = igl.ARAP_ENERGY_TYPE_SPOKES_AND_RIMS
-        data.max_iter = K
-        t0 = time.perf_counter()
-        igl.arap_precomputation(V, F, 3, b, data)
-        pre = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        U = igl.arap_solve(P, data, V)
-        it = (time.perf_counter() - t0) / K
+        # Medians over as many repeats as bench_arap takes for this size.
+        reps = 5 if n <= 200000 else 1
+        pres, its = [], []
+        for _ in range(reps):
+            data = igl.ARAPData()
+            data.energy = igl.ARAP_ENERGY_TYPE_SPOKES_AND_RIMS
+            data.max_iter = K
+            t0 = time.perf_counter()
+            igl.arap_precomputation(V, F, 3, b, data)
+            pres.append(time.perf_counter() - t0)
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            U = igl.arap_solve(P, data, V)
+            its.append((time.perf_counter() - t0) / K)
+        pre, it = float(np.median(pres)), float(np.median(its))
         e_igl, e_ours = sr_energy(V, F, U), sr_energy(V, F, UK)
 
         conv_iters = int(s["converged_iterations"])
