@@ -443,6 +443,7 @@ class ArapSolver {
     std::swap(m.opts, new_opts);
     if (new_threads != m.threads) std::swap(m.ws, new_ws);
     m.threads = new_threads;
+    m.llt.set_threads(new_threads);  // a split factor stays valid; its solves follow the option
     if (reinit_aa) std::swap(m.aa, new_aa);
     return Status(StatusCode::Ok, m.note);
   }

@@ -142,6 +142,29 @@ TEST_CASE("CHOLMOD split factor: row updates, indefinite input, refused cuts") {
     REQUIRE(llt.solve(B, X).ok());
     CHECK((full(A) * X - B).norm() <= 1e-10 * B.norm());
   }
+  SECTION("small parts first: the cut starts in the largest component") {
+    const SpMat G = grid_laplacian(150, 0.01);
+    const int pairs = 500, offset = 2 * pairs, n = offset + static_cast<int>(G.rows());
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i = 0; i < pairs; ++i) {  // rows 0 .. 999: 500 two-vertex parts
+      t.emplace_back(2 * i, 2 * i, 2.01);
+      t.emplace_back(2 * i + 1, 2 * i + 1, 2.01);
+      t.emplace_back(2 * i + 1, 2 * i, -1.0);
+    }
+    for (int j = 0; j < G.outerSize(); ++j)
+      for (SpMat::InnerIterator it(G, j); it; ++it) t.emplace_back(offset + static_cast<int>(it.row()), offset + j, it.value());
+    SpMat A(n, n);
+    A.setFromTriplets(t.begin(), t.end());
+    A.makeCompressed();
+    CholmodLLT llt;
+    llt.set_threads(2);
+    REQUIRE(llt.compute(A).ok());
+    CHECK(llt.is_split());
+    const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 3);
+    Eigen::MatrixXd X;
+    REQUIRE(llt.solve(B, X).ok());
+    CHECK((full(A) * X - B).norm() <= 1e-10 * B.norm());
+  }
   SECTION("set_mode(Supernodal) and METIS keep CHOLMOD's own analysis") {
     const SpMat A = grid_laplacian(150, 0.01);
     CholmodLLT super, metis;

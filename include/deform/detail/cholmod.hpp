@@ -347,7 +347,7 @@ class CholmodLLT {
       scatter(j0, j1);
     };
 #ifdef _OPENMP
-#pragma omp parallel num_threads(2)
+#pragma omp parallel num_threads(threads_ > 1 ? 2 : 1)
     {
       const int T = omp_get_num_threads(), t = omp_get_thread_num();
       for (int h = t; h < 2; h += T) half_forward(h);
@@ -395,9 +395,25 @@ class CholmodLLT {
       }
       return queue[tail - 1];
     };
-    int root = 0;
-    while (root < n && ptr[root + 1] == ptr[root]) ++root;
-    if (root == n) return false;
+    // Start in the largest component (a multi-part model's small parts
+    // would give a lopsided cut); every sweep also labels a component.
+    int root = -1, largest = 0;
+    {
+      std::vector<int> label(static_cast<std::size_t>(n), -1);
+      for (int v = 0; v < n; ++v) {
+        if (label[v] >= 0 || ptr[v + 1] == ptr[v]) continue;
+        int head = 0, tail = 0;
+        label[v] = v;
+        queue[tail++] = v;
+        while (head < tail) {
+          const int u = queue[head++];
+          for (int t = ptr[u]; t < ptr[u + 1]; ++t)
+            if (label[adj[t]] < 0) label[adj[t]] = v, queue[tail++] = adj[t];
+        }
+        if (tail > largest) largest = tail, root = v;
+      }
+    }
+    if (root < 0) return false;
     const int far = sweep(root);
     sweep(far);
     const int depth = 1 + *std::max_element(level.begin(), level.end());
@@ -445,7 +461,7 @@ class CholmodLLT {
     if (ok) {
       int ok1 = 1, ok2 = 1;
 #ifdef _OPENMP
-#pragma omp parallel sections num_threads(2)
+#pragma omp parallel sections num_threads(threads_ > 1 ? 2 : 1)
       {
 #pragma omp section
         ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_);
