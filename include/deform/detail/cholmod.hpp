@@ -5,6 +5,8 @@
 // (`analyze`, `factorize`), so callers that keep a sparsity pattern refactor
 // without re-ordering; `solve` reuses CHOLMOD workspaces (cholmod_solve2), so
 // repeated solves with the same number of right-hand sides allocate nothing.
+// With set_threads(2 or more), large systems are split in two independent
+// halves plus a separator (see analyze()), factored and solved on two threads.
 #pragma once
 
 #include <cholmod.h>
