@@ -51,3 +51,61 @@ TEST_CASE("ARAP: two threads give the one-thread result (triangles, tets, float)
   deform::mesh::make_tet_box(40, 24, 24, 4.0, 2.4, 2.4, T, E);  // 25,625 vertices
   compare_thread_counts<double>(T, E, deform::ArapEnergy::Elements, 1e-9);
 }
+
+TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-place part and handle changes") {
+  // Two grids side by side; the second has no handle and stays in place.
+  Eigen::MatrixXd V1, V2;
+  Eigen::MatrixXi F1, F2;
+  deform::mesh::make_grid(160, 60, 4.0, 1.5, V1, F1, {0.2, 0.1, 5});
+  deform::mesh::make_grid(40, 40, 1.0, 1.0, V2, F2, {0.2, 0.1, 6});
+  V2.col(1).array() += 3.0;
+  Eigen::MatrixXd V(V1.rows() + V2.rows(), 3);
+  V << V1, V2;
+  Eigen::MatrixXi F(F1.rows() + F2.rows(), 3);
+  F << F1, (F2.array() + static_cast<int>(V1.rows())).matrix();
+  std::vector<int> h, roi;
+  for (int i = 0; i < V1.rows(); ++i) {
+    if (V(i, 0) <= 1e-9 || std::abs(V(i, 0) - 2.5) < 0.013) h.push_back(i);
+    if (V(i, 0) < 3.2) roi.push_back(i);  // the right end of the first grid stays at rest
+  }
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(h.size()), 3);
+  for (std::size_t k = 0; k < h.size(); ++k)
+    P.row(static_cast<Eigen::Index>(k)) = V.row(h[k]) + Eigen::RowVector3d(0, 0, V(h[k], 0) > 1 ? 0.4 : 0.0);
+  deform::ArapOptions o;
+  o.max_iterations = 6;
+  o.tolerance = 0;
+  o.roi = roi;
+  o.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+  deform::ArapSolver<double, 3> one, two;
+  o.parallel = false;
+  REQUIRE(one.compute(V, F, h, o).info().ok());
+  o.parallel = true;
+  o.threads = 2;
+  REQUIRE(two.compute(V, F, h, o).info().ok());
+#ifdef _OPENMP
+  CHECK(two.split_factor());
+#endif
+  auto compare = [&] {
+    Eigen::MatrixXd U1 = V, U2 = V;
+    const auto r1 = one.solve(P, U1);
+    const auto r2 = two.solve(P, U2);
+    REQUIRE(r1.status.ok());
+    REQUIRE(r2.status.ok());
+    CHECK(std::abs(r2.energy - r1.energy) <= 1e-9 * r1.energy);
+    CHECK((U2 - U1).norm() <= 1e-9 * U1.norm());
+    CHECK(U2.bottomRows(V2.rows()) == V2);  // kept in place
+  };
+  compare();
+  // One more handle (moved like the others) and one fewer: row updates of both factors.
+  std::vector<int> h2 = h;
+  h2.erase(h2.begin() + 3);
+  h2.push_back(static_cast<int>(V1.rows()) / 2 + 11);
+  P.resize(static_cast<Eigen::Index>(h2.size()), 3);
+  for (std::size_t k = 0; k < h2.size(); ++k)
+    P.row(static_cast<Eigen::Index>(k)) = V.row(h2[k]) + Eigen::RowVector3d(0, 0, V(h2[k], 0) > 1 ? 0.4 : 0.0);
+  REQUIRE(one.update_handles(h2).info().ok());
+  REQUIRE(two.update_handles(h2).info().ok());
+  CHECK(two.factorizations() == 1);
+  CHECK(two.row_updates() == 2);
+  compare();
+}

@@ -263,6 +263,7 @@ class CholmodLLT {
     if (!backup) return failure("CHOLMOD: no memory to back up the factor");
     Status s;
     try {
+      unsplit_ = false;
       s = apply_row_modifications(deleted, added, column);
     } catch (...) {  // keep the backup's ownership here, whatever the callback throws
       s = Status(StatusCode::OutOfMemory, "CHOLMOD: row update failed (exception)");
@@ -274,6 +275,9 @@ class CholmodLLT {
     }
     cholmod_free_factor(&backup, &common_);
     row_modifications_ += static_cast<int>(deleted.size() + added.size());
+    // The factor is still exact, but its halves now share columns: solves
+    // and refactorizations take CHOLMOD's own one-thread path from here on.
+    if (unsplit_) split_[0] = split_[1] = 0;
     return Status::Ok();
   }
   /// Rows added or deleted by modify_rows() so far (a test and bench hook).
@@ -509,6 +513,13 @@ class CholmodLLT {
       for (std::size_t t = 0; t < rows.size(); ++t) entries.emplace_back(pinv[rows[t]], values[t]);
       std::sort(entries.begin(), entries.end());
       for (std::size_t t = 0; t < entries.size(); ++t) rows[t] = entries[t].first, values[t] = entries[t].second;
+      if (is_split()) {  // a row added back may couple the halves (it was an empty identity row at the cut)
+        const int side = pinv[i] < split_[0] ? 0 : pinv[i] < split_[1] ? 1 : 2;
+        for (const int r : rows) {
+          const int other = r < split_[0] ? 0 : r < split_[1] ? 1 : 2;
+          if (side != 2 && other != 2 && other != side) unsplit_ = true;
+        }
+      }
       int colptr[2] = {0, static_cast<int>(rows.size())};
       cholmod_sparse r{};
       r.nrow = static_cast<size_t>(n_);
@@ -585,6 +596,7 @@ class CholmodLLT {
   int split_[2] = {0, 0};           // rows [0, split_[0]), [split_[0], split_[1]): the two halves
   std::vector<double> split_work_;  // split_solve(): right-hand sides in factor order, separator updates
   int threads_ = 1;
+  bool unsplit_ = false;  // modify_rows(): an added row couples the halves
   Eigen::Index supernodal_split_size_ = kSupernodalSplitSize;
   cholmod_factor* factor_ = nullptr;
   cholmod_dense* X_ = nullptr;
