@@ -280,6 +280,8 @@ class ArapSolver {
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
   /// True when the factor was split in two halves that two threads factor
   /// and solve at once (ArapOptions::parallel; see CholmodLLT::analyze).
+  /// A handle change that frees a vertex fixed at compute() can couple the
+  /// halves; the factor then stays exact and solves on one thread.
   bool split_factor() const { return model_.llt.is_split(); }
   /// Nonzeros in the factor L (fill) of the last successful compute().
   double factor_nonzeros() const { return model_.llt.factor_nonzeros(); }
