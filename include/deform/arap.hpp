@@ -16,7 +16,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <functional>
 #include <limits>
 #include <numeric>
@@ -33,6 +32,7 @@
 #include "deform/detail/cholmod.hpp"
 #include "deform/detail/cotangent.hpp"
 #include "deform/detail/guard.hpp"
+#include "deform/detail/parallel.hpp"
 #include "deform/mesh/checks.hpp"
 #include "deform/procrustes.hpp"
 #include "deform/status.hpp"
@@ -132,37 +132,6 @@ struct ArapResult {
 };
 
 namespace detail {
-
-/// Runs a() and b(), at once on two OpenMP threads when `parallel`; an
-/// exception from either is rethrown here after both have finished.
-template <class A, class B>
-void run_both(bool parallel, A&& a, B&& b) {
-  std::exception_ptr error[2];
-  auto run = [&](int which) {
-    try {
-      which == 0 ? a() : b();
-    } catch (...) {
-      error[which] = std::current_exception();
-    }
-  };
-#ifdef _OPENMP
-  if (parallel) {
-#pragma omp parallel sections num_threads(2)
-    {
-#pragma omp section
-      run(0);
-#pragma omp section
-      run(1);
-    }
-  } else
-#endif
-  {
-    (void)parallel;
-    run(0), run(1);
-  }
-  for (const std::exception_ptr& e : error)
-    if (e) std::rethrow_exception(e);
-}
 
 inline int arap_thread_count(const ArapOptions& o) {
 #ifdef _OPENMP
@@ -632,7 +601,8 @@ class ArapSolver {
     outer[na] = t;
     m.llt.set_mode(o.cholmod_mode);
     m.llt.set_ordering(o.ordering);
-    m.llt.set_threads(detail::arap_thread_count(o));
+    const int threads = detail::arap_thread_count(o);
+    m.llt.set_threads(threads);
     // The analysis runs on one thread: the cells, the per-solve buffers and
     // the mesh notes are built beside it.
     Status fs = Status::Ok();
@@ -645,7 +615,7 @@ class ArapSolver {
         for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
       m.F_in = std::move(S);
       const std::size_t nd = static_cast<std::size_t>(na) * Dim;
-      m.ws.size_for(detail::arap_thread_count(o), nd);
+      m.ws.size_for(threads, nd);
       m.x.assign(nd, Scalar(0));
       m.x0.assign(nd, Scalar(0));
       m.g.assign(nd, Scalar(0));
@@ -670,7 +640,7 @@ class ArapSolver {
         }
     };
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
-      detail::run_both(detail::arap_thread_count(o) > 1 && na >= 4096, [&] { fs = m.llt.analyze(A); }, cells);
+      detail::run_both(threads > 1 && na >= detail::CholmodLLT::kMinSplitSize, [&] { fs = m.llt.analyze(A); }, cells);
       if (fs.ok()) fs = m.llt.factorize(A);
       if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)
         return Status(fs.code(), "ARAP: " + fs.message() + ": negative cotangent weights (obtuse simplices) make the "
@@ -691,7 +661,7 @@ class ArapSolver {
     m.comp_excluded = std::move(excluded);
     m.in_problem = std::move(in_problem);
     m.degenerate = degenerate;
-    m.threads = detail::arap_thread_count(o);
+    m.threads = threads;
 
     std::string note;
     if (non_manifold)

@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "deform/detail/parallel.hpp"
 #include "deform/status.hpp"
 
 namespace deform {
@@ -166,11 +167,13 @@ class CholmodLLT {
     numeric_ok_ = false;
     cholmod_sparse a = view(A);
     int ok;
-    if (is_split() && factor_->is_super) {  // large: supernodal, then the split solve's simplicial LDL^T
+    if (!is_split()) {
+      ok = cholmod_factorize(&a, factor_, &common_);
+    } else if (factor_->is_super) {  // large: supernodal, then the split solve's simplicial LDL^T
       ok = cholmod_factorize(&a, factor_, &common_);
       if (ok && common_.status == CHOLMOD_OK) ok = cholmod_change_factor(CHOLMOD_REAL, 0, 0, 1, 1, factor_, &common_);
     } else {
-      ok = is_split() ? split_factorize(a) : cholmod_factorize(&a, factor_, &common_);
+      ok = split_factorize(a);
     }
     ++factorizations_;
     if (!ok || common_.status == CHOLMOD_NOT_POSDEF ||
@@ -387,10 +390,10 @@ class CholmodLLT {
         for (int t = ap[j]; t < ap[j + 1]; ++t)
           if (ai[t] != j) adj[fill[ai[t]]++] = j, adj[fill[j]++] = ai[t];
     }
-    // Levels from a pseudo-peripheral vertex: the farthest from a first sweep.
-    std::vector<int> level(static_cast<std::size_t>(n)), queue(static_cast<std::size_t>(n));
-    auto sweep = [&](int root) {
-      std::fill(level.begin(), level.end(), -1);
+    // Breadth-first levels from root over its component (level must be -1
+    // there); returns the component's size, its last vertex is queue[size - 1].
+    std::vector<int> level(static_cast<std::size_t>(n), -1), queue(static_cast<std::size_t>(n));
+    auto bfs = [&](int root) {
       int head = 0, tail = 0;
       level[root] = 0;
       queue[tail++] = root;
@@ -399,29 +402,22 @@ class CholmodLLT {
         for (int t = ptr[v]; t < ptr[v + 1]; ++t)
           if (level[adj[t]] < 0) level[adj[t]] = level[v] + 1, queue[tail++] = adj[t];
       }
-      return queue[tail - 1];
+      return tail;
     };
     // Start in the largest component (a multi-part model's small parts
-    // would give a lopsided cut); every sweep also labels a component.
+    // would give a lopsided cut), from a pseudo-peripheral vertex: the
+    // farthest from a first sweep.
     int root = -1, largest = 0;
-    {
-      std::vector<int> label(static_cast<std::size_t>(n), -1);
-      for (int v = 0; v < n; ++v) {
-        if (label[v] >= 0 || ptr[v + 1] == ptr[v]) continue;
-        int head = 0, tail = 0;
-        label[v] = v;
-        queue[tail++] = v;
-        while (head < tail) {
-          const int u = queue[head++];
-          for (int t = ptr[u]; t < ptr[u + 1]; ++t)
-            if (label[adj[t]] < 0) label[adj[t]] = v, queue[tail++] = adj[t];
-        }
-        if (tail > largest) largest = tail, root = v;
+    for (int v = 0; v < n; ++v)
+      if (level[v] < 0 && ptr[v + 1] > ptr[v]) {
+        const int size = bfs(v);
+        if (size > largest) largest = size, root = v;
       }
-    }
     if (root < 0) return false;
-    const int far = sweep(root);
-    sweep(far);
+    std::fill(level.begin(), level.end(), -1);
+    const int far = queue[bfs(root) - 1];
+    std::fill(level.begin(), level.end(), -1);
+    bfs(far);
     const int depth = 1 + *std::max_element(level.begin(), level.end());
     std::vector<int> count(static_cast<std::size_t>(depth), 0);
     int unreached = 0;  // other components: they join half 1
@@ -466,18 +462,8 @@ class CholmodLLT {
     const size_t k1 = static_cast<size_t>(split_[0]), k2 = static_cast<size_t>(split_[1]);
     if (ok) {
       int ok1 = 1, ok2 = 1;
-#ifdef _OPENMP
-#pragma omp parallel sections num_threads(threads_ > 1 ? 2 : 1)
-      {
-#pragma omp section
-        ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_);
-#pragma omp section
-        ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_);
-      }
-#else
-      ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_);
-      ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_);
-#endif
+      run_both(threads_ > 1, [&] { ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_); },
+               [&] { ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_); });
       if (helper_common_.status == CHOLMOD_NOT_POSDEF) common_.status = CHOLMOD_NOT_POSDEF;
       ok = ok1 && ok2 && helper_common_.status >= CHOLMOD_OK;
       if (ok && common_.status >= CHOLMOD_OK) ok = cholmod_rowfac(C, nullptr, beta, k2, static_cast<size_t>(n_), factor_, &common_);
