@@ -16,6 +16,8 @@ target_compile_definitions(deform_catch_main PUBLIC
 
 # Every tests/**/<name>_test.cpp becomes the executable test_<dir>_<name>;
 # each TEST_CASE is its own ctest entry, so a failure is named by case.
+# --warn NoTests fails an entry that matches no case: CTest splits names at
+# ';', and such a half-name would otherwise pass without running anything.
 file(GLOB_RECURSE DEFORM_TEST_SOURCES CONFIGURE_DEPENDS
   RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src IN LISTS DEFORM_TEST_SOURCES)
@@ -23,7 +25,7 @@ foreach(src IN LISTS DEFORM_TEST_SOURCES)
   string(REPLACE "/" "_" name "test_${name}")
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE deform_catch_main)
-  catch_discover_tests(${name} TEST_PREFIX "${name}: "
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests
     PROPERTIES SKIP_RETURN_CODE 4)
 endforeach()
 

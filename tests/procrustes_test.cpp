@@ -87,10 +87,10 @@ TEMPLATE_TEST_CASE("closest rotation: zero matrix gives identity", "[procrustes]
 TEMPLATE_TEST_CASE("closest rotation: near-equal singular values (1 +- 1e-9)", "[procrustes]", float, double) {
   check_class<TestType>(RotationInput::NearEqual);
 }
-TEMPLATE_TEST_CASE("closest rotation: tiny scale (1e-30; float 1e-18)", "[procrustes]", float, double) {
+TEMPLATE_TEST_CASE("closest rotation: tiny scale (1e-30, float 1e-18)", "[procrustes]", float, double) {
   check_class<TestType>(RotationInput::Tiny);
 }
-TEMPLATE_TEST_CASE("closest rotation: huge scale (1e+30; float 1e+18)", "[procrustes]", float, double) {
+TEMPLATE_TEST_CASE("closest rotation: huge scale (1e+30, float 1e+18)", "[procrustes]", float, double) {
   check_class<TestType>(RotationInput::Huge);
 }
 TEMPLATE_TEST_CASE("closest rotation: exact rotations come back within a few ulp", "[procrustes]", float,

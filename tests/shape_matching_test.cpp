@@ -313,7 +313,7 @@ TEST_CASE("dropped box rests on the ground and falls asleep", "[shape_matching]"
   }
 }
 
-TEST_CASE("pinned particles hold; plasticity keeps a permanent set", "[shape_matching]") {
+TEST_CASE("pinned particles hold, plasticity keeps a permanent set", "[shape_matching]") {
   const Eigen::MatrixXd X = box_points(6, 2, 2, 0.1);
   const int n = static_cast<int>(X.rows());
   std::vector<std::vector<int>> cl;

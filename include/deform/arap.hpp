@@ -28,6 +28,7 @@
 #endif
 
 #include "deform/detail/arap_anderson.hpp"
+#include "deform/detail/arap_lbfgs.hpp"
 #include "deform/detail/arap_operator.hpp"
 #include "deform/detail/cholmod.hpp"
 #include "deform/detail/cotangent.hpp"
@@ -63,7 +64,9 @@ enum class ArapInitialRotations {
 /// Fixed-point acceleration of the local-global iteration.
 enum class ArapAcceleration {
   None,     ///< plain local-global (monotone)
-  Anderson  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
+  Anderson,  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
+  Lbfgs      ///< L-BFGS with the global step as the initial inverse Hessian (Liu et al. 2017) and an
+             ///< Armijo line search that falls back to the plain step: monotone, no extra solve
 };
 
 /// Settings of ArapSolver::compute (and of its solves); every field has its default.
@@ -74,10 +77,17 @@ struct ArapOptions {
   int max_iterations = 100;
   /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
   double tolerance = 1e-6;
-  /// Default None (plain local-global).
+  /// Default None (plain local-global, the shapes libigl converges to).
+  /// Lbfgs needs the fewest iterations and time (5-50x fewer iterations on
+  /// the bench's bent grids and twisted tubes, about 5-20% more time per
+  /// iteration); it may settle in a different, lower local minimum than
+  /// plain local-global.
   ArapAcceleration acceleration = ArapAcceleration::None;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
+  /// L-BFGS pairs (s, y) kept, 1..16; default 4. Each costs two passes over
+  /// 2 floats per unknown an iteration; past 4 the iterations barely drop.
+  int lbfgs_memory = 4;
   /// CHOLMOD factorization; default Auto: with threads, the split factor
   /// (simplicial, supernodal from 300k vertices); else CHOLMOD's choice.
   CholmodMode cholmod_mode = CholmodMode::Auto;
@@ -128,7 +138,8 @@ struct ArapResult {
   double initial_energy = 0;          ///< energy of the initial guess (handles at targets)
   std::vector<double> energy_history; ///< energy after each iteration
   std::vector<double> time_history;   ///< seconds since solve() began, after each iteration
-  int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard
+  int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard; L-BFGS line
+                                      ///< searches that ended on the plain step
 };
 
 namespace detail {
@@ -302,6 +313,7 @@ class ArapSolver {
     std::vector<double> B, X, bfix;      // n by Dim, column-major
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
     detail::Anderson<Scalar> aa;
+    detail::Lbfgs<Scalar> lbfgs;
     Workspace ws;
   };
 
@@ -390,6 +402,11 @@ class ArapSolver {
     detail::Anderson<Scalar> new_aa;
     if (reinit_aa) new_aa.init(static_cast<Eigen::Index>(m.x.size()), o.anderson_window);
     const int new_threads = detail::arap_thread_count(o);
+    const bool reinit_lbfgs = new_options && o.acceleration == ArapAcceleration::Lbfgs &&
+                              (m.opts.acceleration != o.acceleration || m.opts.lbfgs_memory != o.lbfgs_memory ||
+                               new_threads != m.threads);
+    detail::Lbfgs<Scalar> new_lbfgs;
+    if (reinit_lbfgs) new_lbfgs.init(static_cast<Eigen::Index>(m.x.size()), o.lbfgs_memory, new_threads);
     Workspace new_ws;
     if (new_threads != m.threads) new_ws.size_for(new_threads, m.x.size());
     const auto& L = m.op.L;
@@ -416,6 +433,7 @@ class ArapSolver {
     m.threads = new_threads;
     m.llt.set_threads(new_threads);  // a split factor stays valid; its solves follow the option
     if (reinit_aa) std::swap(m.aa, new_aa);
+    if (reinit_lbfgs) std::swap(m.lbfgs, new_lbfgs);
     return Status(StatusCode::Ok, m.note);
   }
 
@@ -625,6 +643,7 @@ class ArapSolver {
       m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
       m.R.assign(m.M.size(), Mat::Identity());
       if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
+      if (o.acceleration == ArapAcceleration::Lbfgs) m.lbfgs.init(static_cast<Eigen::Index>(nd), o.lbfgs_memory, threads);
       if (nv != 3) return;
       // Triangles per edge of the problem, counted on L's slots (no sort).
       std::vector<unsigned char> uses(m.op.L.idx.size(), 0);
@@ -680,8 +699,10 @@ class ArapSolver {
 
   /// Local step at x (covariances into M, rotations into R); with B, also
   /// the right-hand side b(R) + bfix into B (n by Dim, column-major), using
-  /// ws's per-thread buffers. Returns the energy at x with rotations R.
-  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws) const {
+  /// ws's per-thread buffers, and with grad too, the energy's gradient
+  /// 2 (L x - b(R)) on the free rows, 0 on the fixed ones (n by Dim,
+  /// row-major). Returns the energy at x with rotations R.
+  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws, double* grad = nullptr) const {
     const Model& m = model_;
     const auto& op = m.op;
     const RotationMethod method = m.opts.rotation_method;
@@ -692,13 +713,22 @@ class ArapSolver {
       else
         closest_rotations<Scalar, Dim>(Mk, Rk, count, method);
     };
+    const std::size_t n = static_cast<std::size_t>(op.n), nd = n * Dim;
+    if (!B) grad = nullptr;
     auto quadratic = [&](int i0, int i1) {  // u.(L U) of rows [i0, i1) when the cells are not L's rows
       double q = 0;
       if (!op.cells_are_rows)
-        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i);
+        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i, grad);
       return q;
     };
-    const std::size_t n = static_cast<std::size_t>(op.n), nd = n * Dim;
+    auto finish_gradient = [&](int i0, int i1) {  // grad holds L x on rows [i0, i1); B is final there
+      if (!grad) return;
+      for (int i = i0; i < i1; ++i)
+        for (int d = 0; d < Dim; ++d) {
+          double& gi = grad[static_cast<std::size_t>(i) * Dim + d];
+          gi = m.free[i] ? 2.0 * (gi - B[i + d * n] + m.bfix[i + d * n]) : 0.0;
+        }
+    };
     if (B) std::copy(m.bfix.begin(), m.bfix.begin() + static_cast<std::ptrdiff_t>(nd), B);
     const unsigned char* free = m.free.data();
     double e = 0;
@@ -712,7 +742,7 @@ class ArapSolver {
         double* Bt = B && t > 0 ? ws->scratch.data() + (t - 1) * nd : B;
         detail::RowRange rows;
         e += detail::arap_local_step<Scalar, Dim>(op, x, split(op.n_cells, t), split(op.n_cells, t + 1), M, R, fit,
-                                                  free, Bt, rows);
+                                                  free, Bt, rows, grad);
         e += quadratic(split(op.n, t), split(op.n, t + 1));
         if (B) {
           ws->rows[t] = rows;
@@ -728,6 +758,7 @@ class ArapSolver {
                 Bu[i + d * n] = 0;
               }
           }
+          finish_gradient(i0, i1);
         }
       }
       return e + op.rest_energy;
@@ -735,8 +766,46 @@ class ArapSolver {
 #endif
     (void)ws;
     detail::RowRange rows;
-    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, B, rows);
-    return e + quadratic(0, op.n) + op.rest_energy;
+    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, B, rows, grad);
+    e += quadratic(0, op.n);
+    finish_gradient(0, op.n);
+    return e + op.rest_energy;
+  }
+
+  /// The solve's local step at `at`: energy, rotations, right-hand side,
+  /// and with L-BFGS the gradient (into `grad`, by default the current one).
+  double local_step(const Scalar* at, double* grad = nullptr) {
+    Model& m = model_;
+    if (!grad && m.opts.acceleration == ArapAcceleration::Lbfgs) grad = m.lbfgs.gradient();
+    return evaluate(at, m.M.data(), m.R.data(), m.B.data(), &m.ws, grad);
+  }
+
+  /// One L-BFGS iteration after the global step from x (g = G(x); B and the
+  /// gradient at x before that step): an Armijo line search on x + d, then
+  /// x + d/2, else the plain step g, which never raises the energy (and the
+  /// pairs are dropped). Leaves x, rotations, B and the gradient at the
+  /// accepted point; returns its energy. E: the energy at x.
+  double lbfgs_iteration(double E, ArapResult& res) {
+    Model& m = model_;
+    constexpr double c1 = 1e-4;  // sufficient decrease (Nocedal & Wright's usual value)
+    const double slope = m.lbfgs.direction(m.x.data(), m.g.data());
+    double En = std::numeric_limits<double>::infinity();
+    if (slope < 0) {
+      En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
+      if (!(En <= E + c1 * slope)) {
+        m.lbfgs.halve_step(m.x.data());
+        En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
+        if (!(En <= E + 0.5 * c1 * slope)) En = std::numeric_limits<double>::infinity();
+      }
+    }
+    if (En <= E) {
+      m.lbfgs.accept(m.x);
+      return En;
+    }
+    ++res.rejected_accelerations;
+    m.lbfgs.reset();
+    std::copy(m.g.begin(), m.g.end(), m.x.begin());
+    return local_step(m.x.data());
   }
 
   /// Global step: solves for g from B.
@@ -797,7 +866,9 @@ class ArapSolver {
     }
 
     const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
+    const bool lbfgs = m.opts.acceleration == ArapAcceleration::Lbfgs;
     if (aa) m.aa.reset();
+    if (lbfgs) m.lbfgs.reset();
     // Warm starts begin from the identity so that a solve's result depends
     // on its inputs only, not on earlier solves.
     std::fill(m.R.begin(), m.R.end(), Mat::Identity());
@@ -806,7 +877,7 @@ class ArapSolver {
     res.time_history.clear();
     res.time_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
     const auto t0 = std::chrono::steady_clock::now();
-    double E = n == 0 ? 0.0 : evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
+    double E = n == 0 ? 0.0 : local_step(m.x.data());
     res.initial_energy = E;
     // FromGuess: the first local step sees U as passed in, handle rows too
     // (g is scratch until the first global step).
@@ -827,7 +898,7 @@ class ArapSolver {
       guess_start = guess_start && finite;
       if (guess_start) {
         std::copy(m.x.begin(), m.x.end(), m.x0.begin());
-        evaluate(m.g.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
+        local_step(m.g.data());
       }
     }
     bool rejected_last = false;
@@ -836,27 +907,32 @@ class ArapSolver {
       Status s = global_step();
       if (!s.ok()) return s;
       const bool first_from_guess = guess_start && it == 0;
-      if (aa && !first_from_guess) {
-        m.aa.step(m.g.data(), m.x.data());
+      double En;
+      if (lbfgs && !first_from_guess) {
+        En = lbfgs_iteration(E, res);
       } else {
-        std::copy(m.g.begin(), m.g.end(), m.x.begin());
-      }
-      double En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
-      if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
-        std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
-        evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
-        s = global_step();
-        if (!s.ok()) return s;
-        std::copy(m.g.begin(), m.g.end(), m.x.begin());
-        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
-      } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
-        ++res.rejected_accelerations;
-        if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
-        rejected_last = true;
-        std::copy(m.g.begin(), m.g.end(), m.x.begin());
-        En = evaluate(m.x.data(), m.M.data(), m.R.data(), m.B.data(), &m.ws);
-      } else {
-        rejected_last = false;
+        if (aa && !first_from_guess) {
+          m.aa.step(m.g.data(), m.x.data());
+        } else {
+          std::copy(m.g.begin(), m.g.end(), m.x.begin());
+        }
+        En = local_step(m.x.data());
+        if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
+          std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
+          local_step(m.x.data());
+          s = global_step();
+          if (!s.ok()) return s;
+          std::copy(m.g.begin(), m.g.end(), m.x.begin());
+          En = local_step(m.x.data());
+        } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
+          ++res.rejected_accelerations;
+          if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
+          rejected_last = true;
+          std::copy(m.g.begin(), m.g.end(), m.x.begin());
+          En = local_step(m.x.data());
+        } else {
+          rejected_last = false;
+        }
       }
       res.iterations = it + 1;
       res.energy_history.push_back(En);

@@ -72,7 +72,7 @@ TEST_CASE("ARAP bad input: handles out of range or repeated") {
   CHECK(mentions(solver.info(), "vertex " + std::to_string(s.h[2]) + " is repeated"));
 }
 
-TEST_CASE("ARAP bad input: handle_positions and U of the wrong size, NaN targets; U untouched") {
+TEST_CASE("ARAP bad input: handle_positions and U of the wrong size, NaN targets, U untouched") {
   Scene s = bar();
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
@@ -121,7 +121,7 @@ TEST_CASE("ARAP: a failed compute keeps the previous factorization usable") {
   CHECK(solver.factorizations() == 1);
 }
 
-TEST_CASE("ARAP: a component without handles is named; KeepInPlace leaves it") {
+TEST_CASE("ARAP: a component without handles is named, KeepInPlace leaves it") {
   Scene a = bar();
   // Second copy, shifted, no handles.
   const Eigen::Index n = a.V.rows();

@@ -7,13 +7,16 @@
 namespace {
 
 template <class Scalar>
-void compare_thread_counts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, deform::ArapEnergy energy, double tol) {
+void compare_thread_counts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, deform::ArapEnergy energy, double tol,
+                           deform::ArapAcceleration acceleration = deform::ArapAcceleration::None) {
+  INFO("acceleration " << static_cast<int>(acceleration));
   const std::vector<int> h = arap_test::ends(V, 1e-9, V.col(0).maxCoeff() - 1e-9);
   const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 0.6, 0.5, V.col(0).maxCoeff());
   deform::ArapOptions o;
   o.energy = energy;
   o.max_iterations = 8;
   o.tolerance = 0;
+  o.acceleration = acceleration;
   deform::ArapSolver<Scalar, 3> one, two;
   o.parallel = false;
   REQUIRE(one.compute(V, F, h, o).info().ok());
@@ -46,10 +49,13 @@ TEST_CASE("ARAP: two threads give the one-thread result (triangles, tets, float)
   compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-9);
   compare_thread_counts<double>(V, F, deform::ArapEnergy::Spokes, 1e-9);
   compare_thread_counts<float>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-4);
+  // L-BFGS's passes over its pairs split in two as well (from 1 << 15 unknowns).
+  compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-7, deform::ArapAcceleration::Lbfgs);
   Eigen::MatrixXd T;
   Eigen::MatrixXi E;
   deform::mesh::make_tet_box(40, 24, 24, 4.0, 2.4, 2.4, T, E);  // 25,625 vertices
   compare_thread_counts<double>(T, E, deform::ArapEnergy::Elements, 1e-9);
+  compare_thread_counts<double>(T, E, deform::ArapEnergy::Elements, 1e-7, deform::ArapAcceleration::Lbfgs);
 }
 
 TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-place part and handle changes") {

@@ -1,4 +1,4 @@
-// ARAP variants: Elements on tets and 2D triangles, 2D, float, Anderson, ROI.
+// ARAP variants: Elements on tets and 2D triangles, 2D, float, Anderson, L-BFGS, ROI.
 #include <catch2/catch.hpp>
 
 #include "arap/arap_fixtures.hpp"
@@ -118,6 +118,134 @@ TEST_CASE("ARAP Anderson: monotone, fewer iterations to the same energy") {
   INFO("plain " << rp.iterations << " anderson " << ra.iterations << " rejected " << ra.rejected_accelerations);
   CHECK(ra.iterations * 3 <= rp.iterations);
   CHECK(ra.energy <= rp.energy * (1 + 1e-4));
+}
+
+namespace {
+
+/// Plain local-global and L-BFGS from the rest pose to a 1e-6 relative
+/// energy change: L-BFGS is monotone, needs at most 1 / min_speedup of the
+/// iterations and ends no higher (up to the tolerance's slack).
+template <class Scalar, int Dim>
+void check_lbfgs_against_plain(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
+                               const Eigen::MatrixXd& P, ArapEnergy energy, int min_speedup) {
+  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  ArapOptions o;
+  o.energy = energy;
+  o.max_iterations = 20000;
+  o.tolerance = 1e-6;
+  ArapSolver<Scalar, Dim> plain, fast;
+  const MatX Vs = V.template cast<Scalar>(), Ps = P.template cast<Scalar>();
+  REQUIRE(plain.compute(Vs, F, h, o).info().ok());
+  o.acceleration = ArapAcceleration::Lbfgs;
+  REQUIRE(fast.compute(Vs, F, h, o).info().ok());
+  MatX Up = Vs, Ul = Vs;
+  const auto rp = plain.solve(Ps, Up);
+  const auto rl = fast.solve(Ps, Ul);
+  REQUIRE(rp.status.ok());
+  REQUIRE(rl.status.ok());
+  INFO("Dim " << Dim << (sizeof(Scalar) == 4 ? " float" : " double") << ", energy " << static_cast<int>(energy)
+                << ": plain " << rp.iterations << " (E " << rp.energy << "), L-BFGS " << rl.iterations << " (E "
+                << rl.energy << ", fallbacks " << rl.rejected_accelerations << ")");
+  CHECK(rp.converged);
+  CHECK(rl.converged);
+  // Accepted steps lower the energy as computed; a plain fallback step
+  // lowers it in exact arithmetic, so only rounding (float's) may show.
+  const double noise = (sizeof(Scalar) == 4 ? 1e-5 : 1e-12) * rl.initial_energy;
+  CHECK(arap_test::max_increase(rl.energy_history) <= noise);
+  CHECK(rl.iterations * min_speedup <= rp.iterations);
+  CHECK(rl.energy <= rp.energy * (1 + 1e-3));
+  // The reported energy is the returned U's.
+  CHECK(fast.energy(Ul) == Approx(rl.energy).epsilon(1e-4));
+  for (std::size_t k = 0; k < h.size(); ++k)
+    CHECK((Ul.row(h[k]) - Ps.row(static_cast<Eigen::Index>(k))).norm() == 0);
+}
+
+}  // namespace
+
+TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
+  auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
+  Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
+  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::Spokes, 3);
+  check_lbfgs_against_plain<float, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+
+  deform::mesh::make_grid(40, 10, 4.0, 1.0, V, F, {0.2, 0.1, 7});
+  h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
+  P = arap_test::targets(V, h, 1e-9, 0.0, 0.9, 4.0);
+  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+
+  Eigen::MatrixXi T;
+  deform::mesh::make_tet_box(10, 3, 3, 4.0, 1.0, 1.0, V, T, {0.1, 0, 2});
+  h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
+  P = arap_test::targets(V, h, 1e-9, 0.8, 0.6, 4.0);
+  check_lbfgs_against_plain<double, 3>(V, T, h, P, ArapEnergy::Elements, 3);
+
+  // 2D: a strip bent in its plane by turning its right end.
+  deform::mesh::make_grid(30, 6, 5.0, 1.0, V, F, {0.1, 0.2, 4});
+  const Eigen::MatrixXd V2 = V.leftCols(2);
+  h = arap_test::ends(V2, 1e-9, 5.0 - 1e-9);
+  Eigen::MatrixXd P2(static_cast<Eigen::Index>(h.size()), 2);
+  const Eigen::Matrix2d turn = Eigen::Rotation2Dd(1.0).toRotationMatrix();
+  for (std::size_t k = 0; k < h.size(); ++k) {
+    const Eigen::Vector2d p = V2.row(h[k]).transpose();
+    P2.row(static_cast<Eigen::Index>(k)) = (p.x() > 1 ? Eigen::Vector2d(turn * (p - Eigen::Vector2d(5, 0)) + Eigen::Vector2d(4, 1.5)) : p).transpose();
+  }
+  // Plain local-global needs only ~75 iterations here: ask for 2x.
+  check_lbfgs_against_plain<double, 2>(V2, F, h, P2, ArapEnergy::SpokesAndRims, 2);
+  check_lbfgs_against_plain<float, 2>(V2, F, h, P2, ArapEnergy::Elements, 2);
+}
+
+TEST_CASE("ARAP L-BFGS: rigid handle motions stay rigid, switching to it keeps the factor") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_tube(10, 16, 0.5, 4.0, V, F);
+  const auto h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::MatrixXd W = V * Q.transpose();
+  Eigen::MatrixXd Pr(static_cast<Eigen::Index>(h.size()), 3);
+  for (std::size_t k = 0; k < h.size(); ++k) Pr.row(static_cast<Eigen::Index>(k)) = W.row(h[k]);
+  ArapOptions o;
+  o.max_iterations = 300;
+  o.tolerance = 0;
+  o.acceleration = ArapAcceleration::Lbfgs;
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(V, F, h, o).info().ok());
+  Eigen::MatrixXd U = V;
+  const auto r = solver.solve(Pr, U);
+  REQUIRE(r.status.ok());
+  CHECK((U - W).cwiseAbs().maxCoeff() < 1e-7);
+  CHECK(r.energy <= 1e-12 * r.initial_energy);
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+
+  // Same mesh, plain first, then L-BFGS by a second compute(): no new
+  // factorization, and the same result as a solver built for L-BFGS.
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.2, 0.5, 4.0);
+  o.max_iterations = 40;
+  o.acceleration = ArapAcceleration::None;
+  ArapSolver<double, 3> switched;
+  REQUIRE(switched.compute(V, F, h, o).info().ok());
+  o.acceleration = ArapAcceleration::Lbfgs;
+  o.lbfgs_memory = 6;
+  REQUIRE(switched.compute(V, F, h, o).info().ok());
+  CHECK(switched.factorizations() == 1);
+  ArapSolver<double, 3> fresh;
+  REQUIRE(fresh.compute(V, F, h, o).info().ok());
+  Eigen::MatrixXd Us = V, Uf = V;
+  const auto rs = switched.solve(P, Us);
+  const auto rf = fresh.solve(P, Uf);
+  REQUIRE(rs.status.ok());
+  REQUIRE(rf.status.ok());
+  CHECK((Us - Uf).cwiseAbs().maxCoeff() <= 1e-12);
+  CHECK(rs.iterations == rf.iterations);
+  // Solving again from the same start gives the same result: nothing
+  // carries over from the last solve's pairs.
+  Eigen::MatrixXd Ua = V;
+  const auto ra = switched.solve(P, Ua);
+  CHECK((Ua - Us).cwiseAbs().maxCoeff() == 0);
+  CHECK(ra.energy == rs.energy);
 }
 
 TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, same as fixing them") {

@@ -114,13 +114,15 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
 }
 
 /// Row i's share of the quadratic term: u_i . (L U)_i (U: n by Dim, row-major).
+/// LU, if given (n by Dim, row-major), receives (L U)_i.
 template <class Scalar, int Dim>
-double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int i) {
+double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int i, double* LU = nullptr) {
   using Vec = Eigen::Matrix<Scalar, Dim, 1>;
   using VecD = Eigen::Matrix<double, Dim, 1>;
   VecD Lu = VecD::Zero();
   for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s)
     Lu += op.L_val[s] * Eigen::Map<const Vec>(U + op.L.idx[s] * Dim).template cast<double>();
+  if (LU) Eigen::Map<VecD>(LU + static_cast<std::size_t>(i) * Dim) = Lu;
   return Eigen::Map<const Vec>(U + i * Dim).template cast<double>().dot(Lu);
 }
 
@@ -134,14 +136,16 @@ struct RowRange {
 /// whose coefficients are read from memory once and reused from cache:
 ///   M_k = sum_i u_i c_ki^T (eq. 5),  R_k = fit(M_k),  b_i += R_k c_ki (eq. 9),
 /// the last added into B (n by Dim, column-major) at rows where free[i];
-/// B null: energy only. U: n by Dim, row-major. fit(M, R, count) fits a run
+/// B null: energy only. U: n by Dim, row-major. LU, if given and the cells
+/// are L's rows, receives L U there (n by Dim, row-major; the gradient's
+/// first term). fit(M, R, count) fits a run
 /// of rotations. Returns this range's share of E - rest_energy, that is
 /// -2 sum_k <R_k, M_k> (= -2 u.b), plus u.(L U) of its rows when the cells
 /// are L's rows (vertex cells; otherwise the caller adds that term).
 template <class Scalar, int Dim, class Fit>
 double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
                        Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R, Fit&& fit,
-                       const unsigned char* free, double* B, RowRange& rows) {
+                       const unsigned char* free, double* B, RowRange& rows, double* LU = nullptr) {
   using Vec = Eigen::Matrix<Scalar, Dim, 1>;
   using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
   constexpr int kChunk = 128;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
@@ -156,7 +160,7 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
         m.noalias() += Eigen::Map<const Vec>(U + op.cell_vtx[s] * Dim) *
                        Eigen::Map<const Vec>(&op.cell_coef[s * Dim]).transpose();
       M[k] = m;
-      if (op.cells_are_rows) quadratic += laplacian_row_quadratic(op, U, k);
+      if (op.cells_are_rows) quadratic += laplacian_row_quadratic(op, U, k, LU);
     }
     fit(M + c0, R + c0, static_cast<std::size_t>(c1 - c0));
     for (int k = c0; k < c1; ++k) {
