@@ -1,6 +1,7 @@
 // ARAP benchmark: precompute, time per iteration (simplicial vs supernodal),
 // the CHOLMOD-solve floor, iterations and time to a 1e-6 relative energy
-// change (plain and Anderson), and the cost of changing the handles. Writes
+// change (plain, Anderson and L-BFGS) with each acceleration's time per
+// iteration against plain's, and the cost of changing the handles. Writes
 // CSVs into --out DIR, and the scenes (binary) for bench/peer_igl_arap.py,
 // which runs libigl on the same meshes, handles, start and iteration count.
 //   bench_arap [--quick|--full] [--out DIR]
@@ -116,6 +117,9 @@ int main(int argc, char** argv) {
                   "mesh,vertices,method,mode,precompute_s,iteration_s,iterations,time_to_tol_s,final_energy,energy_after_K");
   bench::Csv hist(args.out + "/arap_history.csv", "mesh,vertices,method,iteration,time_s,energy");
   bench::Csv handles(args.out + "/arap_handles.csv", "mesh,vertices,full_compute_s,add_handle_s,remove_handle_s,ratio_add,ratio_remove");
+  bench::Csv accel(args.out + "/arap_acceleration.csv",
+                   "mesh,vertices,method,iterations,converged,plain_iterations,plain_converged,fewer_iterations,"
+                   "rejected,per_iteration_s,per_iteration_over_plain,time_to_tol_s,final_energy");
   std::ofstream manifest(args.out + "/arap_scenes.csv");
   manifest << "name,vertices,faces,handles,K,converged_iterations\n";
 
@@ -155,41 +159,79 @@ int main(int argc, char** argv) {
         if (it < best_iter) best_iter = it, best = &variant;
       }
 
-      // Plain vs Anderson to the 1e-6 tolerance, with the better mode.
-      // Iteration caps keep the default run within the 15-minute budget; a
-      // capped plain run makes the reported Anderson speed-up a lower bound.
-      const int cap = args.quick() ? 1000 : nV <= 20000 ? 4000 : nV <= 200000 ? 300 : 100;
+      // Plain, Anderson and L-BFGS to the 1e-6 tolerance, with the better mode.
+      // Iteration caps keep the default run within its budget; a capped plain
+      // run makes the reported speed-up a lower bound.
+      const int cap = args.quick() ? 1000 : nV <= 20000 ? 25000 : nV <= 200000 ? 300 : 100;
+      const deform::ArapAcceleration methods[] = {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson,
+                                                  deform::ArapAcceleration::Lbfgs};
+      const char* method_names[] = {"plain", "anderson", "lbfgs"};
+      deform::ArapSolver<double, 3> solvers[3];
+      deform::ArapResult to_tol[3];
       Eigen::MatrixXd U_K;
-      int plain_iterations = 0;
-      for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson}) {
+      for (int a = 0; a < 3; ++a) {
         deform::ArapOptions o;
         best->apply(o);
-        o.acceleration = acc;
+        o.acceleration = methods[a];
         o.max_iterations = cap;
         o.tolerance = 1e-6;
-        deform::ArapSolver<double, 3> solver;
+        deform::ArapSolver<double, 3>& solver = solvers[a];
         const double pre = bench::median_time(1, [&] { solver.compute(s.V, s.F, s.h, o); });
         Eigen::MatrixXd U = s.V;
-        const auto r = solver.solve(s.P, U);
-        const char* aname = acc == deform::ArapAcceleration::None ? "plain" : "anderson";
+        const deform::ArapResult r = solver.solve(s.P, U);
+        to_tol[a] = r;
         const double per_it = r.time_history.back() / r.iterations;
         const double eK = r.iterations >= K ? r.energy_history[K - 1] : r.energy;
         std::printf("  %-8s %5d iterations%s, %8.3f ms/iteration, %8.3f s to tol, energy %.6g (after %d: %.6g), rejected %d\n",
-                    aname, r.iterations, r.converged ? "" : " (cap)", 1e3 * per_it, r.time_history.back(), r.energy, K,
-                    eK, r.rejected_accelerations);
-        conv.row(kind, nV, aname, best->name, pre, per_it,
-                 r.iterations, r.time_history.back(), r.energy, eK);
+                    method_names[a], r.iterations, r.converged ? "" : " (cap)", 1e3 * per_it, r.time_history.back(),
+                    r.energy, K, eK, r.rejected_accelerations);
+        conv.row(kind, nV, method_names[a], best->name, pre, per_it, r.iterations, r.time_history.back(), r.energy, eK);
         for (std::size_t i = 0; i < r.energy_history.size(); ++i)
-          hist.row(kind, nV, aname, i + 1, r.time_history[i], r.energy_history[i]);
-        if (acc == deform::ArapAcceleration::None) {
-          plain_iterations = r.iterations;
+          hist.row(kind, nV, method_names[a], i + 1, r.time_history[i], r.energy_history[i]);
+        if (a == 0) {
           o.max_iterations = K;
           o.tolerance = 0;
-          solver.compute(s.V, s.F, s.h, o);
+          deform::ArapSolver<double, 3> plain_K;
+          plain_K.compute(s.V, s.F, s.h, o);
           U_K = s.V;
-          solver.solve(s.P, U_K);
+          plain_K.solve(s.P, U_K);
         }
       }
+      // Time per iteration of each method against plain's: solves of
+      // kSteady iterations, the three methods in turn, 7 rounds; per solve the
+      // median over its iterations (the first, which starts from the rest
+      // pose, left out), then the median over rounds. Interleaving keeps
+      // machine-load drift out of the ratios.
+      {
+        const int kSteady = nV <= 200000 ? 30 : 10, rounds = nV <= 200000 ? 7 : 3;
+        std::vector<double> per[3];
+        for (int round = 0; round < rounds; ++round)
+          for (int a = 0; a < 3; ++a) {
+            deform::ArapOptions o;
+            best->apply(o);
+            o.acceleration = methods[a];
+            o.max_iterations = kSteady;
+            o.tolerance = 0;
+            solvers[a].compute(s.V, s.F, s.h, o);  // same problem: only the solve options change
+            Eigen::MatrixXd U = s.V;
+            const deform::ArapResult r = solvers[a].solve(s.P, U);
+            std::vector<double> dt;
+            for (std::size_t i = 1; i < r.time_history.size(); ++i) dt.push_back(r.time_history[i] - r.time_history[i - 1]);
+            per[a].push_back(bench::median(dt));
+          }
+        const double plain_per = bench::median(per[0]);
+        for (int a = 0; a < 3; ++a) {
+          const deform::ArapResult& r = to_tol[a];
+          const double p = bench::median(per[a]);
+          const double fewer = static_cast<double>(to_tol[0].iterations) / r.iterations;
+          accel.row(kind, nV, method_names[a], r.iterations, r.converged ? 1 : 0, to_tol[0].iterations,
+                    to_tol[0].converged ? 1 : 0, fewer, r.rejected_accelerations, p, p / plain_per,
+                    r.time_history.back(), r.energy);
+          std::printf("  %-8s %.4f ms per steady iteration (x%.3f plain's); %s%.1fx fewer iterations to tol\n",
+                      method_names[a], 1e3 * p, p / plain_per, to_tol[0].converged ? "" : ">= ", fewer);
+        }
+      }
+      const int plain_iterations = to_tol[0].iterations;
 
       // Changing the handles: compute again with one more / one fewer.
       {
