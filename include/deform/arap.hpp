@@ -66,7 +66,8 @@ enum class ArapAcceleration {
   None,     ///< plain local-global (monotone)
   Anderson,  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
   Lbfgs      ///< L-BFGS with the global step as the initial inverse Hessian (Liu et al. 2017) and an
-             ///< Armijo line search that falls back to the plain step: monotone, no extra solve
+             ///< Armijo backtracking line search that falls back to the plain step: monotone, no
+             ///< extra solve
 };
 
 /// Settings of ArapSolver::compute (and of its solves); every field has its default.
@@ -781,26 +782,26 @@ class ArapSolver {
   }
 
   /// One L-BFGS iteration after the global step from x (g = G(x); B and the
-  /// gradient at x before that step): an Armijo line search on x + d, then
-  /// x + d/2, else the plain step g, which never raises the energy (and the
-  /// pairs are dropped). Leaves x, rotations, B and the gradient at the
-  /// accepted point; returns its energy. E: the energy at x.
+  /// gradient at x before that step): an Armijo backtracking line search on
+  /// x + a d, a = 1, 1/2, 1/4, 1/8, else the plain step g, which never raises
+  /// the energy (and the pairs are dropped). Leaves x, rotations, B and the
+  /// gradient at the accepted point; returns its energy. E: the energy at x.
   double lbfgs_iteration(double E, ArapResult& res) {
     Model& m = model_;
-    constexpr double c1 = 1e-4;  // sufficient decrease (Nocedal & Wright's usual value)
-    const double slope = m.lbfgs.direction(m.x.data(), m.g.data());
-    double En = std::numeric_limits<double>::infinity();
+    constexpr double c1 = 1e-4;    // sufficient decrease (Nocedal & Wright's usual value)
+    constexpr int kHalvings = 3;   // the bench's 100k and 1M grids need them: with one, 30-40% of
+                                   // the searches ended on the plain step and lost the pairs
+    double slope = m.lbfgs.direction(m.x.data(), m.g.data());
     if (slope < 0) {
-      En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
-      if (!(En <= E + c1 * slope)) {
+      for (int halvings = 0;; ++halvings, slope *= 0.5) {
+        const double En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
+        if (En <= E + c1 * slope) {
+          m.lbfgs.accept(m.x);
+          return En;
+        }
+        if (halvings == kHalvings) break;
         m.lbfgs.halve_step(m.x.data());
-        En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
-        if (!(En <= E + 0.5 * c1 * slope)) En = std::numeric_limits<double>::infinity();
       }
-    }
-    if (En <= E) {
-      m.lbfgs.accept(m.x);
-      return En;
     }
     ++res.rejected_accelerations;
     m.lbfgs.reset();

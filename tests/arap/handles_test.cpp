@@ -183,20 +183,21 @@ TEST_CASE("ARAP: a handle on a kept-in-place component brings it into the proble
 TEST_CASE("ARAP: the first local step fits the guess's rotations, never above the initial energy") {
   const TubeScene s;
   const Eigen::MatrixXd P = s.targets(s.h);
-  for (auto start : {deform::ArapInitialRotations::FromGuess, deform::ArapInitialRotations::FromTargets}) {
-    for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements}) {
-      ArapOptions o = fixed_iterations(10);
-      o.energy = energy;
-      o.initial_rotations = start;
-      ArapSolver<double, 3> solver;
-      s.compute(solver, o);
-      Eigen::MatrixXd U = s.V;
-      const auto r = solver.solve(P, U);
-      REQUIRE(r.status.ok());
-      CHECK(r.energy_history.front() <= r.initial_energy);
-      CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
-    }
-  }
+  for (auto start : {deform::ArapInitialRotations::FromGuess, deform::ArapInitialRotations::FromTargets})
+    for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
+      for (auto acceleration : {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs}) {
+        ArapOptions o = fixed_iterations(10);
+        o.energy = energy;
+        o.initial_rotations = start;
+        o.acceleration = acceleration;
+        ArapSolver<double, 3> solver;
+        s.compute(solver, o);
+        Eigen::MatrixXd U = s.V;
+        const auto r = solver.solve(P, U);
+        REQUIRE(r.status.ok());
+        CHECK(r.energy_history.front() <= r.initial_energy);
+        CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+      }
   // From the rest pose the guess's rotations are the identity, so the first
   // global step is the Laplacian edit: lower than rotations fitted to the
   // handles' jump on this bend.
