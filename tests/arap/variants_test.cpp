@@ -94,40 +94,15 @@ TEST_CASE("ARAP float agrees with double in 3D") {
   CHECK(rf.energy == Approx(rd.energy).epsilon(1e-3));
 }
 
-TEST_CASE("ARAP Anderson: monotone, fewer iterations to the same energy") {
-  Eigen::MatrixXd V;
-  Eigen::MatrixXi F;
-  deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
-  const auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
-  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
-  ArapOptions o;
-  o.max_iterations = 3000;
-  o.tolerance = 1e-6;
-  ArapSolver<double, 3> plain, fast;
-  REQUIRE(plain.compute(V, F, h, o).info().ok());
-  o.acceleration = ArapAcceleration::Anderson;
-  REQUIRE(fast.compute(V, F, h, o).info().ok());
-  Eigen::MatrixXd Up = V, Ua = V;
-  const auto rp = plain.solve(P, Up);
-  const auto ra = fast.solve(P, Ua);
-  REQUIRE(rp.status.ok());
-  REQUIRE(ra.status.ok());
-  CHECK(rp.converged);
-  CHECK(ra.converged);
-  CHECK(arap_test::max_increase(ra.energy_history) <= 0.0);
-  INFO("plain " << rp.iterations << " anderson " << ra.iterations << " rejected " << ra.rejected_accelerations);
-  CHECK(ra.iterations * 3 <= rp.iterations);
-  CHECK(ra.energy <= rp.energy * (1 + 1e-4));
-}
-
 namespace {
 
-/// Plain local-global and L-BFGS from the rest pose to a 1e-6 relative
-/// energy change: L-BFGS is monotone, needs at most 1 / min_speedup of the
-/// iterations and ends no higher (up to the tolerance's slack).
+/// Plain local-global and an accelerated solve from the rest pose to a 1e-6
+/// relative energy change: the accelerated one is monotone, needs at most
+/// 1 / min_speedup of the iterations and ends no higher (up to the
+/// tolerance's slack).
 template <class Scalar, int Dim>
-void check_lbfgs_against_plain(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
-                               const Eigen::MatrixXd& P, ArapEnergy energy, int min_speedup) {
+void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                         const std::vector<int>& h, const Eigen::MatrixXd& P, ArapEnergy energy, int min_speedup) {
   using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   ArapOptions o;
   o.energy = energy;
@@ -136,7 +111,7 @@ void check_lbfgs_against_plain(const Eigen::MatrixXd& V, const Eigen::MatrixXi& 
   ArapSolver<Scalar, Dim> plain, fast;
   const MatX Vs = V.template cast<Scalar>(), Ps = P.template cast<Scalar>();
   REQUIRE(plain.compute(Vs, F, h, o).info().ok());
-  o.acceleration = ArapAcceleration::Lbfgs;
+  o.acceleration = acceleration;
   REQUIRE(fast.compute(Vs, F, h, o).info().ok());
   MatX Up = Vs, Ul = Vs;
   const auto rp = plain.solve(Ps, Up);
@@ -144,12 +119,13 @@ void check_lbfgs_against_plain(const Eigen::MatrixXd& V, const Eigen::MatrixXi& 
   REQUIRE(rp.status.ok());
   REQUIRE(rl.status.ok());
   INFO("Dim " << Dim << (sizeof(Scalar) == 4 ? " float" : " double") << ", energy " << static_cast<int>(energy)
-                << ": plain " << rp.iterations << " (E " << rp.energy << "), L-BFGS " << rl.iterations << " (E "
-                << rl.energy << ", fallbacks " << rl.rejected_accelerations << ")");
+                << ": plain " << rp.iterations << " (E " << rp.energy << "), acceleration "
+                << static_cast<int>(acceleration) << " " << rl.iterations << " (E " << rl.energy << ", rejected "
+                << rl.rejected_accelerations << ")");
   CHECK(rp.converged);
   CHECK(rl.converged);
-  // Accepted steps lower the energy as computed; a plain fallback step
-  // lowers it in exact arithmetic, so only rounding (float's) may show.
+  // Accepted steps lower the energy as computed; a plain step (a rejected
+  // one's replacement) lowers it in exact arithmetic: only rounding may show.
   const double noise = (sizeof(Scalar) == 4 ? 1e-5 : 1e-12) * rl.initial_energy;
   CHECK(arap_test::max_increase(rl.energy_history) <= noise);
   CHECK(rl.iterations * min_speedup <= rp.iterations);
@@ -162,26 +138,36 @@ void check_lbfgs_against_plain(const Eigen::MatrixXd& V, const Eigen::MatrixXi& 
 
 }  // namespace
 
+TEST_CASE("ARAP Anderson: monotone, at least 3x fewer iterations, no higher energy") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
+  const auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
+  check_against_plain<double, 3>(ArapAcceleration::Anderson, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+}
+
 TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
+  const ArapAcceleration lbfgs = ArapAcceleration::Lbfgs;
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
   deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
   auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
   Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
-  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
-  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::Spokes, 3);
-  check_lbfgs_against_plain<float, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::Spokes, 3);
+  check_against_plain<float, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
 
   deform::mesh::make_grid(40, 10, 4.0, 1.0, V, F, {0.2, 0.1, 7});
   h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
   P = arap_test::targets(V, h, 1e-9, 0.0, 0.9, 4.0);
-  check_lbfgs_against_plain<double, 3>(V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
 
   Eigen::MatrixXi T;
   deform::mesh::make_tet_box(10, 3, 3, 4.0, 1.0, 1.0, V, T, {0.1, 0, 2});
   h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
   P = arap_test::targets(V, h, 1e-9, 0.8, 0.6, 4.0);
-  check_lbfgs_against_plain<double, 3>(V, T, h, P, ArapEnergy::Elements, 3);
+  check_against_plain<double, 3>(lbfgs, V, T, h, P, ArapEnergy::Elements, 3);
 
   // 2D: a strip bent in its plane by turning its right end.
   deform::mesh::make_grid(30, 6, 5.0, 1.0, V, F, {0.1, 0.2, 4});
@@ -194,8 +180,8 @@ TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy
     P2.row(static_cast<Eigen::Index>(k)) = (p.x() > 1 ? Eigen::Vector2d(turn * (p - Eigen::Vector2d(5, 0)) + Eigen::Vector2d(4, 1.5)) : p).transpose();
   }
   // Plain local-global needs only ~75 iterations here: ask for 2x.
-  check_lbfgs_against_plain<double, 2>(V2, F, h, P2, ArapEnergy::SpokesAndRims, 2);
-  check_lbfgs_against_plain<float, 2>(V2, F, h, P2, ArapEnergy::Elements, 2);
+  check_against_plain<double, 2>(lbfgs, V2, F, h, P2, ArapEnergy::SpokesAndRims, 2);
+  check_against_plain<float, 2>(lbfgs, V2, F, h, P2, ArapEnergy::Elements, 2);
 }
 
 TEST_CASE("ARAP L-BFGS: rigid handle motions stay rigid, switching to it keeps the factor") {
