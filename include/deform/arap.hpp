@@ -79,10 +79,10 @@ struct ArapOptions {
   /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
   double tolerance = 1e-6;
   /// Default None (plain local-global, the shapes libigl converges to).
-  /// Lbfgs needs the fewest iterations and time (5-50x fewer iterations on
-  /// the bench's bent grids and twisted tubes, about 5-20% more time per
-  /// iteration); it may settle in a different, lower local minimum than
-  /// plain local-global.
+  /// Lbfgs takes the least time to a tolerance (on the bench's bent grids
+  /// and twisted tubes 5.7x to 36x fewer iterations, for 0 to 15% more time
+  /// per iteration at 1k, 100k and 1M vertices and up to 54% at 10k); it
+  /// may settle in a different, lower local minimum than plain local-global.
   ArapAcceleration acceleration = ArapAcceleration::None;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
