@@ -789,7 +789,7 @@ class ArapSolver {
   double lbfgs_iteration(double E, ArapResult& res) {
     Model& m = model_;
     constexpr double c1 = 1e-4;    // sufficient decrease (Nocedal & Wright's usual value)
-    constexpr int kHalvings = 3;   // the bench's 100k and 1M grids need them: with one, 30-40% of
+    constexpr int kHalvings = 3;   // the bench's 100k and 1M grids need them: with one, 28-40% of
                                    // the searches ended on the plain step and lost the pairs
     double slope = m.lbfgs.direction(m.x.data(), m.g.data());
     if (slope < 0) {
