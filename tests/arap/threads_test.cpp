@@ -6,6 +6,23 @@
 
 namespace {
 
+/// Builds `one` with parallel = false and `two` with two threads from the
+/// same options; two's factor is split (with OpenMP), one's is not.
+template <class Scalar, class DV>
+void compute_on_one_and_two_threads(const DV& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
+                                    deform::ArapOptions o, deform::ArapSolver<Scalar, 3>& one,
+                                    deform::ArapSolver<Scalar, 3>& two) {
+  o.parallel = false;
+  REQUIRE(one.compute(V, F, h, o).info().ok());
+  o.parallel = true;
+  o.threads = 2;
+  REQUIRE(two.compute(V, F, h, o).info().ok());
+  CHECK_FALSE(one.split_factor());
+#ifdef _OPENMP
+  CHECK(two.split_factor());
+#endif
+}
+
 template <class Scalar>
 void compare_thread_counts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, deform::ArapEnergy energy, double tol,
                            deform::ArapAcceleration acceleration = deform::ArapAcceleration::None) {
@@ -18,15 +35,7 @@ void compare_thread_counts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, d
   o.tolerance = 0;
   o.acceleration = acceleration;
   deform::ArapSolver<Scalar, 3> one, two;
-  o.parallel = false;
-  REQUIRE(one.compute(V, F, h, o).info().ok());
-  o.parallel = true;
-  o.threads = 2;
-  REQUIRE(two.compute(V, F, h, o).info().ok());
-  CHECK_FALSE(one.split_factor());
-#ifdef _OPENMP
-  CHECK(two.split_factor());
-#endif
+  compute_on_one_and_two_threads(V, F, h, o, one, two);
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> U1 = V.cast<Scalar>(), U2 = U1;
   const auto r1 = one.solve(P, U1);
   const auto r2 = two.solve(P, U2);
@@ -83,14 +92,7 @@ TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-pl
   o.roi = roi;
   o.unhandled_components = deform::UnhandledComponents::KeepInPlace;
   deform::ArapSolver<double, 3> one, two;
-  o.parallel = false;
-  REQUIRE(one.compute(V, F, h, o).info().ok());
-  o.parallel = true;
-  o.threads = 2;
-  REQUIRE(two.compute(V, F, h, o).info().ok());
-#ifdef _OPENMP
-  CHECK(two.split_factor());
-#endif
+  compute_on_one_and_two_threads(V, F, h, o, one, two);
   auto compare = [&] {
     Eigen::MatrixXd U1 = V, U2 = V;
     const auto r1 = one.solve(P, U1);
