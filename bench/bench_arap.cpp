@@ -198,12 +198,13 @@ int main(int argc, char** argv) {
         }
       }
       // Time per iteration of each method against plain's: solves of
-      // kSteady iterations, the three methods in turn, 7 rounds; per solve the
+      // kSteady iterations, the three methods in turn, 21 rounds up to 20k
+      // vertices (where a round takes milliseconds), 7 to 200k; per solve the
       // median over its iterations (the first, which starts from the rest
       // pose, left out), then the median over rounds. Interleaving keeps
       // machine-load drift out of the ratios.
       {
-        const int kSteady = nV <= 200000 ? 30 : 10, rounds = nV <= 200000 ? 7 : 3;
+        const int kSteady = nV <= 200000 ? 30 : 10, rounds = nV <= 20000 ? 21 : nV <= 200000 ? 7 : 3;
         std::vector<double> per[3];
         for (int round = 0; round < rounds; ++round)
           for (int a = 0; a < 3; ++a) {

@@ -20,6 +20,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -278,11 +279,28 @@ class ArapSolver {
  private:
   /// Per-thread right-hand-side buffers of evaluate(); zero between calls.
   struct Workspace {
-    std::vector<double> scratch;         // (threads - 1) * n * Dim
-    std::vector<detail::RowRange> rows;  // per thread: rows it wrote
-    void size_for(int threads, std::size_t nd) {
-      scratch.assign(static_cast<std::size_t>(std::max(threads - 1, 0)) * nd, 0.0);
-      rows.assign(static_cast<std::size_t>(std::max(threads, 1)), detail::RowRange{});
+    std::vector<double> scratch;           // (threads - 1) * n * Dim
+    std::vector<detail::RowRange> rows;    // per thread: rows it wrote into its buffer
+    std::vector<detail::RowRange> shared;  // per thread: rows its cells share with other threads'
+    /// Thread t takes cells [op.cell_split(t, threads), op.cell_split(t + 1, threads));
+    /// thread 0 adds straight into B, the others only their shared rows into
+    /// their buffers (with a banded vertex order, a thin band) and the rest
+    /// into B too.
+    void size_for(int threads, const detail::ArapOperator<Scalar, Dim>& op) {
+      const std::size_t T = static_cast<std::size_t>(std::max(threads, 1));
+      scratch.assign((T - 1) * static_cast<std::size_t>(op.n) * Dim, 0.0);
+      rows.assign(T, detail::RowRange{});
+      std::vector<detail::RowRange> own(T);
+      for (std::size_t t = 0; t < T; ++t)
+        own[t] = detail::cell_rows(op, op.cell_split(static_cast<long>(t), static_cast<long>(T)),
+                                   op.cell_split(static_cast<long>(t + 1), static_cast<long>(T)));
+      shared.assign(T, detail::RowRange{});
+      for (std::size_t t = 1; t < T; ++t) {
+        detail::RowRange others;
+        for (std::size_t u = 0; u < T; ++u)
+          if (u != t && own[u].lo <= own[u].hi) others.add(own[u].lo), others.add(own[u].hi);
+        shared[t] = {std::max(own[t].lo, others.lo), std::min(own[t].hi, others.hi)};
+      }
     }
   };
 
@@ -311,7 +329,7 @@ class ArapSolver {
     detail::CholmodLLT llt;
     // Per-solve buffers, allocated in compute().
     std::vector<Scalar> x, g, x0;        // n by Dim, row-major
-    std::vector<double> B, X, bfix;      // n by Dim, column-major
+    std::vector<double> B, X, bfix;      // n by Dim, row-major
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
     detail::Anderson<Scalar> aa;
     detail::Lbfgs<Scalar> lbfgs;
@@ -409,7 +427,7 @@ class ArapSolver {
     detail::Lbfgs<Scalar> new_lbfgs;
     if (reinit_lbfgs) new_lbfgs.init(static_cast<Eigen::Index>(m.x.size()), o.lbfgs_memory, new_threads);
     Workspace new_ws;
-    if (new_threads != m.threads) new_ws.size_for(new_threads, m.x.size());
+    if (new_threads != m.threads) new_ws.size_for(new_threads, m.op);
     const auto& L = m.op.L;
     auto column = [&](int i, std::vector<int>& rows, std::vector<double>& values) {
       for (int t = L.ptr[i]; t < L.ptr[i + 1]; ++t) {
@@ -634,12 +652,12 @@ class ArapSolver {
         for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
       m.F_in = std::move(S);
       const std::size_t nd = static_cast<std::size_t>(na) * Dim;
-      m.ws.size_for(threads, nd);
+      m.ws.size_for(threads, m.op);
       m.x.assign(nd, Scalar(0));
       m.x0.assign(nd, Scalar(0));
       m.g.assign(nd, Scalar(0));
       m.B.assign(nd, 0.0);
-      m.X.assign(nd, 0.0);
+      m.X.assign(std::is_same_v<Scalar, double> ? 0 : nd, 0.0);  // float only: the double solution
       m.bfix.assign(nd, 0.0);
       m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
       m.R.assign(m.M.size(), Mat::Identity());
@@ -699,7 +717,7 @@ class ArapSolver {
   }
 
   /// Local step at x (covariances into M, rotations into R); with B, also
-  /// the right-hand side b(R) + bfix into B (n by Dim, column-major), using
+  /// the right-hand side b(R) + bfix into B (n by Dim, row-major), using
   /// ws's per-thread buffers, and with grad too, the energy's gradient
   /// 2 (L x - b(R)) on the free rows, 0 on the fixed ones (n by Dim,
   /// row-major). Returns the energy at x with rotations R.
@@ -727,10 +745,13 @@ class ArapSolver {
       for (int i = i0; i < i1; ++i)
         for (int d = 0; d < Dim; ++d) {
           double& gi = grad[static_cast<std::size_t>(i) * Dim + d];
-          gi = m.free[i] ? 2.0 * (gi - B[i + d * n] + m.bfix[i + d * n]) : 0.0;
+          const std::size_t id = static_cast<std::size_t>(i) * Dim + d;
+          gi = m.free[i] ? 2.0 * (gi - B[id] + m.bfix[id]) : 0.0;
         }
     };
-    if (B) std::copy(m.bfix.begin(), m.bfix.begin() + static_cast<std::ptrdiff_t>(nd), B);
+    auto start_rhs = [&](int i0, int i1) {  // B = bfix on rows [i0, i1)
+      if (B) std::copy(m.bfix.data() + std::size_t(i0) * Dim, m.bfix.data() + std::size_t(i1) * Dim, B + std::size_t(i0) * Dim);
+    };
     const unsigned char* free = m.free.data();
     double e = 0;
 #ifdef _OPENMP
@@ -739,25 +760,32 @@ class ArapSolver {
       {
         const long T = omp_get_num_threads(), t = omp_get_thread_num();
         auto split = [&](long count, long part) { return static_cast<int>(count * part / T); };
-        // Thread 0 adds into B, the others into their zeroed buffers.
-        double* Bt = B && t > 0 ? ws->scratch.data() + (t - 1) * nd : B;
-        detail::RowRange rows;
-        e += detail::arap_local_step<Scalar, Dim>(op, x, split(op.n_cells, t), split(op.n_cells, t + 1), M, R, fit,
-                                                  free, Bt, rows, grad);
+        // See Workspace: rows shared with other threads go to t's zeroed buffer.
+        detail::RhsTarget out;
+        out.B = B;
+        if (B && t > 0) {
+          out.shared_B = ws->scratch.data() + (t - 1) * nd;
+          out.shared = static_cast<std::size_t>(T) == ws->shared.size() ? ws->shared[t] : detail::RowRange{0, op.n - 1};
+        }
+        if (B) {
+          start_rhs(split(op.n, t), split(op.n, t + 1));
+#pragma omp barrier
+        }
+        e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), M, R, fit,
+                                                  free, out, grad);
         e += quadratic(split(op.n, t), split(op.n, t + 1));
         if (B) {
-          ws->rows[t] = rows;
+          ws->rows[t] = out.written;
 #pragma omp barrier
           // Each thread completes its slice of B's rows and re-zeroes the buffers there.
           const int i0 = split(op.n, t), i1 = split(op.n, t + 1);
           for (long u = 1; u < T; ++u) {
             double* Bu = ws->scratch.data() + (u - 1) * nd;
             const int lo = std::max(i0, ws->rows[u].lo), hi = std::min(i1 - 1, ws->rows[u].hi);
-            for (int d = 0; d < Dim; ++d)
-              for (int i = lo; i <= hi; ++i) {
-                B[i + d * n] += Bu[i + d * n];
-                Bu[i + d * n] = 0;
-              }
+            for (std::size_t id = std::size_t(lo) * Dim; id < std::size_t(hi + 1) * Dim; ++id) {
+              B[id] += Bu[id];
+              Bu[id] = 0;
+            }
           }
           finish_gradient(i0, i1);
         }
@@ -766,8 +794,10 @@ class ArapSolver {
     }
 #endif
     (void)ws;
-    detail::RowRange rows;
-    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, B, rows, grad);
+    start_rhs(0, op.n);
+    detail::RhsTarget out;
+    out.B = B;
+    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, out, grad);
     e += quadratic(0, op.n);
     finish_gradient(0, op.n);
     return e + op.rest_energy;
@@ -812,12 +842,13 @@ class ArapSolver {
   /// Global step: solves for g from B.
   Status global_step() {
     Model& m = model_;
-    Status s = m.llt.solve(m.B.data(), m.X.data(), Dim);
-    if (!s.ok()) return s;
-    const std::size_t n = static_cast<std::size_t>(m.op.n);
-    for (std::size_t i = 0; i < n; ++i)
-      for (int d = 0; d < Dim; ++d) m.g[i * Dim + d] = static_cast<Scalar>(m.X[i + d * n]);
-    return Status::Ok();
+    if constexpr (std::is_same_v<Scalar, double>) {
+      return m.llt.solve_interleaved(m.B.data(), m.g.data(), Dim);
+    } else {
+      const Status s = m.llt.solve_interleaved(m.B.data(), m.X.data(), Dim);
+      if (s.ok()) std::copy(m.X.begin(), m.X.end(), m.g.begin());
+      return s;
+    }
   }
 
   template <class DerivedP, class DerivedU>
@@ -838,7 +869,6 @@ class ArapSolver {
           return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
     const auto& op = m.op;
     const int n = op.n;
-    const std::size_t nz = static_cast<std::size_t>(n);
     // Initial guess: free rows from U, fixed rows at targets (handles) or rest.
     for (int i = 0; i < n; ++i) {
       const int v = m.act2glob[i];
@@ -856,13 +886,13 @@ class ArapSolver {
     std::fill(m.bfix.begin(), m.bfix.end(), 0.0);
     for (int i = 0; i < n; ++i) {
       if (!m.free[i]) {
-        for (int d = 0; d < Dim; ++d) m.bfix[i + d * nz] = static_cast<double>(m.x[i * Dim + d]);
+        for (int d = 0; d < Dim; ++d) m.bfix[i * Dim + d] = static_cast<double>(m.x[i * Dim + d]);
         continue;
       }
       for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s) {
         const int j = op.L.idx[s];
         if (!m.free[j])
-          for (int d = 0; d < Dim; ++d) m.bfix[i + d * nz] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
+          for (int d = 0; d < Dim; ++d) m.bfix[i * Dim + d] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
       }
     }
 
@@ -915,7 +945,7 @@ class ArapSolver {
         if (aa && !first_from_guess) {
           m.aa.step(m.g.data(), m.x.data());
         } else {
-          std::copy(m.g.begin(), m.g.end(), m.x.begin());
+          m.x.swap(m.g);  // g is rewritten by the next global step
         }
         En = local_step(m.x.data());
         if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'

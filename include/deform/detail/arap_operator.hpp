@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "deform/detail/cotangent_laplacian.hpp"
@@ -31,16 +32,29 @@ inline double cell_multiplicity(CellModel m, int nv) {
   return m == CellModel::Spokes ? 2.0 : m == CellModel::SpokesAndRims ? double(nv) : 1.0;
 }
 
+/// The cells are stored in blocks of kLanes, one cell per SIMD lane, so that
+/// the local step runs across cells: entry j of every cell of block b sits
+/// at slot block_ptr[b] + j; a block has as many slots as its longest cell,
+/// and the shorter cells are padded with coefficient-0 entries.
 template <class Scalar, int Dim>
 struct ArapOperator {
+  static constexpr int kLanes = 8;
   int n = 0;        ///< vertices
   int n_cells = 0;  ///< rotation cells
+  int n_blocks = 0;  ///< ceil(n_cells / kLanes)
   CsrPattern L;     ///< pattern of L (n by n, symmetric, full)
   std::vector<double> L_val;
-  std::vector<int> cell_ptr, cell_vtx;  ///< CSR by cell: n_cells + 1, nnz
-  std::vector<Scalar> cell_coef;        ///< nnz * Dim
-  bool cells_are_rows = false;          ///< cell k is vertex k, with L's row pattern (Spokes, SpokesAndRims)
-  double rest_energy = 0;               ///< tr(V^T L V)
+  std::vector<int> block_ptr;      ///< n_blocks + 1: each block's first slot
+  std::vector<int> lane_vtx;       ///< slots by kLanes: vertex i of entry (k, i); padding: a vertex of cell k
+  std::vector<Scalar> lane_coef;   ///< slots by Dim by kLanes: c_ki; padding 0
+  std::vector<double> lane_L;      ///< slots by kLanes: L(k, i) when cells_are_rows (else empty); padding 0
+  bool cells_are_rows = false;     ///< cell k is vertex k, with L's row pattern (Spokes, SpokesAndRims)
+  double rest_energy = 0;          ///< tr(V^T L V)
+
+  /// First cell of part p of `parts` (block-aligned; p = parts gives n_cells).
+  int cell_split(long p, long parts) const {
+    return static_cast<int>(std::min<long>(n_cells, kLanes * (n_blocks * p / parts)));
+  }
 };
 
 /// First half of the operator of simplices S (ns by nv, flattened, indices
@@ -63,6 +77,40 @@ void build_arap_laplacian(CellModel model, const int* S, std::size_t ns, int nv,
   }
 }
 
+/// Copies cells given by CSR (cell_ptr, cell_vtx, coef: Dim per entry) into
+/// op's blocks of kLanes (see ArapOperator).
+template <class Scalar, int Dim>
+void lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cell_vtx, const std::vector<double>& coef,
+                   ArapOperator<Scalar, Dim>& op) {
+  constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
+  op.n_blocks = (op.n_cells + W - 1) / W;
+  op.block_ptr.assign(static_cast<std::size_t>(op.n_blocks) + 1, 0);
+  for (int b = 0; b < op.n_blocks; ++b) {
+    int longest = 0;
+    for (int k = b * W; k < std::min(op.n_cells, (b + 1) * W); ++k) longest = std::max(longest, cell_ptr[k + 1] - cell_ptr[k]);
+    op.block_ptr[b + 1] = op.block_ptr[b] + longest;
+  }
+  const std::size_t slots = static_cast<std::size_t>(op.block_ptr[op.n_blocks]);
+  op.lane_vtx.assign(slots * W, 0);
+  op.lane_coef.assign(slots * Dim * W, Scalar(0));
+  op.lane_L.assign(op.cells_are_rows ? slots * W : 0, 0.0);
+  for (int k = 0; k < op.n_cells; ++k) {
+    const int b = k / W, l = k % W, count = cell_ptr[k + 1] - cell_ptr[k];
+    for (int j = 0; j < op.block_ptr[b + 1] - op.block_ptr[b]; ++j) {
+      const std::size_t slot = static_cast<std::size_t>(op.block_ptr[b] + j);
+      if (j >= count) {  // padding: a vertex the cell has, so that no other row is touched
+        op.lane_vtx[slot * W + l] = count > 0 ? cell_vtx[cell_ptr[k]] : 0;
+        continue;
+      }
+      const int s = cell_ptr[k] + j;
+      op.lane_vtx[slot * W + l] = cell_vtx[s];
+      for (int d = 0; d < Dim; ++d)
+        op.lane_coef[(slot * Dim + d) * W + l] = static_cast<Scalar>(coef[static_cast<std::size_t>(s) * Dim + d]);
+      if (op.cells_are_rows) op.lane_L[slot * W + l] = op.L_val[s];
+    }
+  }
+}
+
 /// Second half, after build_arap_laplacian: the cells and their
 /// coefficients, and the rest energy. V: n by Dim rest positions, row-major.
 template <class Scalar, int Dim>
@@ -74,15 +122,17 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
   const bool vertex_cells = model != CellModel::Elements;
   op.n_cells = vertex_cells ? n : static_cast<int>(ns);
   op.cells_are_rows = vertex_cells;
+  // The cells by CSR first (cell k: entries cell_ptr[k] .. cell_ptr[k + 1]).
+  std::vector<int> cell_ptr, cell_vtx;
   if (vertex_cells) {  // cell k touches only k's one ring: L's pattern is the operator's
-    op.cell_ptr = op.L.ptr;
-    op.cell_vtx = op.L.idx;
+    cell_ptr = op.L.ptr;
+    cell_vtx = op.L.idx;
   } else {
-    op.cell_ptr.resize(ns + 1);
-    for (std::size_t s = 0; s <= ns; ++s) op.cell_ptr[s] = static_cast<int>(s) * nv;
-    op.cell_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
+    cell_ptr.resize(ns + 1);
+    for (std::size_t s = 0; s <= ns; ++s) cell_ptr[s] = static_cast<int>(s) * nv;
+    cell_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
   }
-  std::vector<double> coef(op.cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
+  std::vector<double> coef(cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
   auto add = [&](int slot, const Vec& x) { Eigen::Map<Vec>(&coef[static_cast<std::size_t>(slot) * Dim]) += x; };
   int slot[16];
   for (std::size_t s = 0; s < ns; ++s) {
@@ -103,7 +153,7 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
       }
     }
   }
-  op.cell_coef.assign(coef.begin(), coef.end());
+  lay_out_cells(cell_ptr, cell_vtx, coef, op);
 
   op.rest_energy = 0;
   for (int i = 0; i < n; ++i) {
@@ -126,58 +176,121 @@ double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar
   return Eigen::Map<const Vec>(U + i * Dim).template cast<double>().dot(Lu);
 }
 
-/// Rows [lo, hi] of B that arap_local_step wrote (empty: lo > hi).
+/// A range of rows [lo, hi] (empty: lo > hi).
 struct RowRange {
   int lo = std::numeric_limits<int>::max();
   int hi = -1;
+  void add(int i) { lo = std::min(lo, i), hi = std::max(hi, i); }
+  bool contains(int i) const { return i >= lo && i <= hi; }
 };
 
-/// Local step and right-hand side in one pass over cells [k0, k1), in chunks
-/// whose coefficients are read from memory once and reused from cache:
+/// Where arap_local_step adds the right-hand side: rows in `shared` (those
+/// another thread's cells also touch) into `shared_B`, noting them in
+/// `written`; the rest straight into B.
+struct RhsTarget {
+  double* B = nullptr;
+  double* shared_B = nullptr;
+  RowRange shared;
+  RowRange written;
+};
+
+/// Rows that the cells [k0, k1) touch (k0 block-aligned, as cell_split gives).
+template <class Scalar, int Dim>
+RowRange cell_rows(const ArapOperator<Scalar, Dim>& op, int k0, int k1) {
+  constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
+  RowRange r;
+  for (int k = k0; k < k1; ++k)
+    for (int s = op.block_ptr[k / W]; s < op.block_ptr[k / W + 1]; ++s) r.add(op.lane_vtx[static_cast<std::size_t>(s) * W + k % W]);
+  return r;
+}
+
+/// Local step and right-hand side in one pass over cells [k0, k1) (k0
+/// block-aligned), a block of kLanes cells at a time across SIMD lanes, in
+/// chunks whose coefficients are read from memory once and reused from cache:
 ///   M_k = sum_i u_i c_ki^T (eq. 5),  R_k = fit(M_k),  b_i += R_k c_ki (eq. 9),
-/// the last added into B (n by Dim, column-major) at rows where free[i];
-/// B null: energy only. U: n by Dim, row-major. LU, if given and the cells
+/// the last added into out (n by Dim, row-major) at rows where free[i];
+/// out.B null: energy only. U: n by Dim, row-major. LU, if given and the cells
 /// are L's rows, receives L U there (n by Dim, row-major; the gradient's
-/// first term). fit(M, R, count) fits a run
-/// of rotations. Returns this range's share of E - rest_energy, that is
-/// -2 sum_k <R_k, M_k> (= -2 u.b), plus u.(L U) of its rows when the cells
-/// are L's rows (vertex cells; otherwise the caller adds that term).
+/// first term). fit(M, R, count) fits a run of rotations. Returns this
+/// range's share of E - rest_energy, that is -2 sum_k <R_k, M_k> (= -2 u.b),
+/// plus u.(L U) of its rows when the cells are L's rows (vertex cells;
+/// otherwise the caller adds that term).
 template <class Scalar, int Dim, class Fit>
 double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
                        Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R, Fit&& fit,
-                       const unsigned char* free, double* B, RowRange& rows, double* LU = nullptr) {
-  using Vec = Eigen::Matrix<Scalar, Dim, 1>;
-  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
-  constexpr int kChunk = 128;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
-  const std::size_t n = static_cast<std::size_t>(op.n);
+                       const unsigned char* free, RhsTarget& out, double* LU = nullptr) {
+  constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
+  constexpr int kChunk = 16 * W;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
   double quadratic = 0, cross = 0;
-  int lo = rows.lo, hi = rows.hi;
-  for (int c0 = k0; c0 < k1; c0 += kChunk) {
-    const int c1 = std::min(k1, c0 + kChunk);
-    for (int k = c0; k < c1; ++k) {
-      Mat m = Mat::Zero();
-      for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s)
-        m.noalias() += Eigen::Map<const Vec>(U + op.cell_vtx[s] * Dim) *
-                       Eigen::Map<const Vec>(&op.cell_coef[s * Dim]).transpose();
-      M[k] = m;
-      if (op.cells_are_rows) quadratic += laplacian_row_quadratic(op, U, k, LU);
-    }
-    fit(M + c0, R + c0, static_cast<std::size_t>(c1 - c0));
-    for (int k = c0; k < c1; ++k) {
-      cross += R[k].template cast<double>().cwiseProduct(M[k].template cast<double>()).sum();
-      if (!B) continue;
-      for (int s = op.cell_ptr[k]; s < op.cell_ptr[k + 1]; ++s) {
-        const int i = op.cell_vtx[s];
-        if (!free[i]) continue;
-        const Vec b = R[k] * Eigen::Map<const Vec>(&op.cell_coef[s * Dim]);
-        for (int d = 0; d < Dim; ++d) B[i + d * n] += static_cast<double>(b[d]);
-        lo = std::min(lo, i);
-        hi = std::max(hi, i);
+  double* const B = out.B;
+  RowRange written = out.written;
+  // M of the block's cells (and, for vertex cells, L U over the same
+  // entries), lane by lane in local arrays the compiler keeps in vector registers.
+  auto covariances = [&](auto rows_too, int b, int lanes) {
+    Scalar m[Dim * Dim][W] = {};
+    double lu[Dim][W] = {};
+    for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
+      const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
+      const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W];
+      Scalar u[Dim][W];
+      for (int a = 0; a < Dim; ++a)
+        for (int l = 0; l < W; ++l) u[a][l] = U[vtx[l] * Dim + a];
+      for (int e = 0; e < Dim; ++e)
+        for (int a = 0; a < Dim; ++a)
+          for (int l = 0; l < W; ++l) m[a + e * Dim][l] += u[a][l] * c[e * W + l];
+      if constexpr (decltype(rows_too)::value) {
+        const double* w = &op.lane_L[static_cast<std::size_t>(s) * W];
+        for (int a = 0; a < Dim; ++a)
+          for (int l = 0; l < W; ++l) lu[a][l] += w[l] * static_cast<double>(u[a][l]);
       }
     }
+    for (int l = 0; l < lanes; ++l) {
+      const int k = b * W + l;
+      for (int e = 0; e < Dim * Dim; ++e) M[k](e) = m[e][l];
+      if constexpr (decltype(rows_too)::value) {
+        for (int a = 0; a < Dim; ++a) {
+          if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
+          quadratic += static_cast<double>(U[k * Dim + a]) * lu[a][l];
+        }
+      }
+    }
+  };
+  // b_i += R_k c_ki for the block's cells, the products across lanes.
+  auto scatter = [&](int b, int lanes) {
+    Scalar r[Dim * Dim][W] = {};
+    for (int l = 0; l < lanes; ++l)
+      for (int e = 0; e < Dim * Dim; ++e) r[e][l] = R[b * W + l](e);
+    for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
+      const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
+      const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W];
+      Scalar rc[Dim][W] = {};
+      for (int e = 0; e < Dim; ++e)
+        for (int d = 0; d < Dim; ++d)
+          for (int l = 0; l < W; ++l) rc[d][l] += r[d + e * Dim][l] * c[e * W + l];
+      for (int l = 0; l < lanes; ++l) {
+        const int i = vtx[l];
+        if (!free[i]) continue;
+        double* to = B;
+        if (out.shared.contains(i)) to = out.shared_B, written.add(i);
+        for (int d = 0; d < Dim; ++d) to[static_cast<std::size_t>(i) * Dim + d] += static_cast<double>(rc[d][l]);
+      }
+    }
+  };
+  for (int c0 = k0; c0 < k1; c0 += kChunk) {
+    const int c1 = std::min(k1, c0 + kChunk);
+    for (int b = c0 / W; b * W < c1; ++b) {
+      const int lanes = std::min(W, c1 - b * W);
+      if (op.cells_are_rows)
+        covariances(std::true_type{}, b, lanes);
+      else
+        covariances(std::false_type{}, b, lanes);
+    }
+    fit(M + c0, R + c0, static_cast<std::size_t>(c1 - c0));
+    for (int k = c0; k < c1; ++k) cross += R[k].template cast<double>().cwiseProduct(M[k].template cast<double>()).sum();
+    if (!B) continue;
+    for (int b = c0 / W; b * W < c1; ++b) scatter(b, std::min(W, c1 - b * W));
   }
-  rows.lo = lo;
-  rows.hi = hi;
+  out.written = written;
   return quadratic - 2.0 * cross;
 }
 

@@ -77,6 +77,7 @@ class CholmodLLT {
     std::swap(helper_common_, other.helper_common_);
     std::swap(split_, other.split_);
     split_work_.swap(other.split_work_);
+    transposed_.swap(other.transposed_);
     std::swap(threads_, other.threads_);
     std::swap(supernodal_split_size_, other.supernodal_split_size_);
     std::swap(factor_, other.factor_);
@@ -217,16 +218,45 @@ class CholmodLLT {
 
   /// Solves A X = B. B and X are n by k, column-major and contiguous. After
   /// the first call with a given k, no memory is allocated.
-  Status solve(const double* B, double* X, Eigen::Index k) {
+  Status solve(const double* B, double* X, Eigen::Index k) { return solve_layout<false>(B, X, k); }
+
+  /// As solve(), with B and X n by k row-major (k values per row, as the
+  /// positions of a mesh): the split solve reads and writes them in place;
+  /// CHOLMOD's own path transposes through a buffer kept between calls.
+  Status solve_interleaved(const double* B, double* X, Eigen::Index k) { return solve_layout<true>(B, X, k); }
+
+ private:
+  template <bool Interleaved>
+  Status solve_layout(const double* B, double* X, Eigen::Index k) {
     if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
     if (is_split() && !factor_->is_super && !factor_->is_ll && k >= 1 && k <= 3) {
       const std::size_t size = static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
       if (split_work_.size() != size) split_work_.assign(size, 0.0);
-      if (k == 1) split_solve<1>(B, X);
-      if (k == 2) split_solve<2>(B, X);
-      if (k == 3) split_solve<3>(B, X);
+      if (k == 1) split_solve<1, Interleaved>(B, X);
+      if (k == 2) split_solve<2, Interleaved>(B, X);
+      if (k == 3) split_solve<3, Interleaved>(B, X);
       return Status::Ok();
     }
+    if constexpr (Interleaved) {
+      const std::size_t N = static_cast<std::size_t>(n_), K = static_cast<std::size_t>(k);
+      if (transposed_.size() != N * K) transposed_.assign(N * K, 0.0);
+      for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t c = 0; c < K; ++c) transposed_[i + c * N] = B[i * K + c];
+      const Status s = cholmod_solve_columns(transposed_.data(), k);
+      if (!s.ok()) return s;
+      const double* x = static_cast<const double*>(X_->x);
+      for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t c = 0; c < K; ++c) X[i * K + c] = x[i + c * N];
+      return Status::Ok();
+    } else {
+      const Status s = cholmod_solve_columns(B, k);
+      if (s.ok()) std::memcpy(X, X_->x, sizeof(double) * static_cast<std::size_t>(n_ * k));
+      return s;
+    }
+  }
+
+  /// CHOLMOD's solve of A X_ = B (n by k, column-major) into X_.
+  Status cholmod_solve_columns(const double* B, Eigen::Index k) {
     cholmod_dense b;
     b.nrow = static_cast<size_t>(n_);
     b.ncol = static_cast<size_t>(k);
@@ -240,9 +270,10 @@ class CholmodLLT {
         common_.status < CHOLMOD_OK) {
       return failure("CHOLMOD solve failed");
     }
-    std::memcpy(X, X_->x, sizeof(double) * b.nzmax);
     return Status::Ok();
   }
+
+ public:
 
   Status solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X) {
     if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
@@ -296,8 +327,8 @@ class CholmodLLT {
   /// threads: forward substitution on the two halves at once (their updates
   /// of the separator's rows go to one buffer per half), the separator on
   /// one thread, then back substitution on the halves at once. B, X: n by K,
-  /// column-major.
-  template <int K>
+  /// row-major if Interleaved, else column-major.
+  template <int K, bool Interleaved>
   void split_solve(const double* B, double* X) {
     const int n = static_cast<int>(n_), k1 = split_[0], k2 = split_[1], ns = n - k2;
     const std::size_t N = static_cast<std::size_t>(n);
@@ -308,6 +339,9 @@ class CholmodLLT {
     const int* perm = static_cast<const int*>(factor_->Perm);
     double* y = split_work_.data();  // n by K, row-major, in factor order
     double* separator_updates[2] = {y + N * K, y + (N + static_cast<std::size_t>(ns)) * K};
+    auto element = [N](int row, int c) {
+      return Interleaved ? static_cast<std::size_t>(row) * K + c : static_cast<std::size_t>(row) + c * N;
+    };
     auto forward = [&](int j0, int j1, double* updates) {  // unit L; rows >= k2 go to `updates` if given
       for (int j = j0; j < j1; ++j) {
         const double* yj = y + static_cast<std::size_t>(j) * K;
@@ -330,11 +364,11 @@ class CholmodLLT {
     };
     auto gather = [&](int j0, int j1) {
       for (int j = j0; j < j1; ++j)
-        for (int c = 0; c < K; ++c) y[static_cast<std::size_t>(j) * K + c] = B[perm[j] + c * N];
+        for (int c = 0; c < K; ++c) y[static_cast<std::size_t>(j) * K + c] = B[element(perm[j], c)];
     };
     auto scatter = [&](int j0, int j1) {
       for (int j = j0; j < j1; ++j)
-        for (int c = 0; c < K; ++c) X[perm[j] + c * N] = y[static_cast<std::size_t>(j) * K + c];
+        for (int c = 0; c < K; ++c) X[element(perm[j], c)] = y[static_cast<std::size_t>(j) * K + c];
     };
     auto half_forward = [&](int h) {
       const int j0 = h == 0 ? 0 : k1, j1 = h == 0 ? k1 : k2;
@@ -580,6 +614,7 @@ class CholmodLLT {
   cholmod_common common_{};
   cholmod_common helper_common_{};  // the second thread's workspace in split_factorize()
   int split_[2] = {0, 0};           // rows [0, split_[0]), [split_[0], split_[1]): the two halves
+  std::vector<double> transposed_;  // solve_interleaved() on CHOLMOD's path: B column-major
   std::vector<double> split_work_;  // split_solve(): right-hand sides in factor order, separator updates
   int threads_ = 1;
   bool unsplit_ = false;  // modify_rows(): an added row couples the halves
