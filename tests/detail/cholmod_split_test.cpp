@@ -65,6 +65,15 @@ TEST_CASE("CHOLMOD split factor on two threads solves like the one-thread factor
     REQUIRE(two.solve(B, X2).ok());
     CHECK((Af * X2 - B).norm() <= 1e-10 * B.norm());
     CHECK((X2 - X1).norm() <= 1e-10 * X1.norm());
+    // Row-major B and X: the split path in place, CHOLMOD's path (one, and
+    // two with k = 4) through its transpose buffer.
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const RowMajor Br = B;
+    for (CholmodLLT* llt : {&one, &two}) {
+      RowMajor Xr = RowMajor::Constant(A.rows(), k, -1.0);
+      REQUIRE(llt->solve_interleaved(Br.data(), Xr.data(), k).ok());
+      CHECK((Eigen::MatrixXd(Xr) - X1).norm() <= 1e-10 * X1.norm());
+    }
   }
   // Refactorization with the same analysis: 3 A has the solution X / 3.
   const SpMat A3 = 3.0 * A;
