@@ -39,7 +39,7 @@ class Lbfgs {
   using Stored = float;
 
   /// N unknowns, `memory` pairs kept (clamped to 1..kMaxMemory), `threads`
-  /// OpenMP threads for the passes (two at most, from 1 << 15 unknowns).
+  /// OpenMP threads for the passes (two at most, from kParallelFrom unknowns).
   void init(Eigen::Index N, int memory, int threads) {
     m_ = std::clamp(memory, 1, kMaxMemory);
     N_ = N;
@@ -235,15 +235,18 @@ class Lbfgs {
 
  private:
   static constexpr int kSums = 4 * kMaxMemory + 2;
+  // Two threads pay from here: at 10k vertices (30k unknowns) they cut the
+  // passes' share of an iteration from about 20% to 12% (one-off A/B).
+  static constexpr Eigen::Index kParallelFrom = 1 << 13;
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMemory, kMaxMemory>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMemory, 1>;
 
-  /// body(i0, i1, acc) over [0, N), on two threads from 1 << 15 unknowns;
+  /// body(i0, i1, acc) over [0, N), on two threads from kParallelFrom unknowns;
   /// each thread's kSums partial sums start at zero and are added into out.
   template <class Body>
   void parallel_sum(Body&& body, double* out) {
 #ifdef _OPENMP
-    if (threads_ > 1 && N_ >= (1 << 15)) {
+    if (threads_ > 1 && N_ >= kParallelFrom) {
       double partial[2][kSums] = {};
 #pragma omp parallel num_threads(2)
       {
