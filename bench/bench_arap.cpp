@@ -136,6 +136,7 @@ int main(int argc, char** argv) {
       for (const Variant& variant : kVariants) {
         deform::ArapOptions o;
         variant.apply(o);
+        o.acceleration = deform::ArapAcceleration::None;  // libigl's iteration: plain local-global
         o.max_iterations = K;
         o.tolerance = 0;
         deform::ArapSolver<double, 3> solver;
@@ -267,6 +268,7 @@ int main(int argc, char** argv) {
       if (nV <= 2000) {  // a converged shape to compare with libigl's
         deform::ArapOptions o;
         best->apply(o);
+        o.acceleration = deform::ArapAcceleration::None;  // libigl's fixed point
         o.max_iterations = std::min(2 * plain_iterations + 200, 5000);
         o.tolerance = 0;
         deform::ArapSolver<double, 3> solver;

@@ -79,12 +79,13 @@ struct ArapOptions {
   int max_iterations = 100;
   /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
   double tolerance = 1e-6;
-  /// Default None (plain local-global, the shapes libigl converges to).
-  /// Lbfgs takes the least time to a tolerance (on the bench's bent grids
-  /// and twisted tubes 5.7x to 36x fewer iterations, for 0 to 15% more time
-  /// per iteration at 1k, 100k and 1M vertices and up to 54% at 10k); it
-  /// may settle in a different, lower local minimum than plain local-global.
-  ArapAcceleration acceleration = ArapAcceleration::None;
+  /// Default Lbfgs: the least time to a tolerance (on the bench's bent grids
+  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 11% to
+  /// 21% more time per iteration), and after any given number of iterations
+  /// a lower energy than plain local-global or libigl. It may settle in a
+  /// different, lower local minimum than plain; None is plain local-global
+  /// (the shapes libigl converges to).
+  ArapAcceleration acceleration = ArapAcceleration::Lbfgs;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
   /// L-BFGS pairs (s, y) kept, 1..16; default 4. Each costs two passes over

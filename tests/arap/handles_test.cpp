@@ -52,6 +52,9 @@ double compare_with_fresh(ArapSolver<double, 3>& solver, const TubeScene& s, con
 /// Options that run exactly `iterations` local-global iterations.
 ArapOptions fixed_iterations(int iterations) {
   ArapOptions o;
+  // Plain local-global: two exact factors must then agree to rounding
+  // (L-BFGS's single-precision pairs would magnify it to about 1e-9).
+  o.acceleration = deform::ArapAcceleration::None;
   o.max_iterations = iterations;
   o.tolerance = 0;
   return o;

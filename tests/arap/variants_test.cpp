@@ -108,6 +108,7 @@ void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V
   o.energy = energy;
   o.max_iterations = 20000;
   o.tolerance = 1e-6;
+  o.acceleration = ArapAcceleration::None;
   ArapSolver<Scalar, Dim> plain, fast;
   const MatX Vs = V.template cast<Scalar>(), Ps = P.template cast<Scalar>();
   REQUIRE(plain.compute(Vs, F, h, o).info().ok());
@@ -253,6 +254,7 @@ TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, sam
   o.roi = roi;
   o.max_iterations = 50;
   o.tolerance = 0;
+  o.acceleration = ArapAcceleration::None;  // plain: the two set-ups agree to rounding
   ArapSolver<double, 3> local;
   REQUIRE(local.compute(V, F, h, o).info().ok());
   // Unknowns: the ROI less its handles; the system adds only the rings of
