@@ -3,6 +3,12 @@ add_executable(deform-arap deform_arap.cpp)
 target_link_libraries(deform-arap PRIVATE deform_dev)
 
 if(DEFORM_BUILD_TESTS)
+  # Runs PROG with ARGN; passes when it exits with `code` and stderr matches `regex`.
+  function(cli_expect name prog code regex)
+    list(JOIN ARGN "|" _args)
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -DPROG=$<TARGET_FILE:${prog}> "-DARGS=${_args}"
+             -DEXPECT_CODE=${code} "-DEXPECT_STDERR=${regex}" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+  endfunction()
   set(_cli $<TARGET_FILE:deform-arap>)
   set(_work ${CMAKE_CURRENT_BINARY_DIR}/cli_test)
   file(MAKE_DIRECTORY ${_work})
@@ -19,6 +25,13 @@ if(DEFORM_BUILD_TESTS)
   add_test(NAME cli_arap_rejects_missing_file
     COMMAND deform-arap ${_work}/does_not_exist.obj --fix "x<0.1" --move "x>0.9" -o ${_work}/x.obj)
   set_tests_properties(cli_arap_rejects_missing_file PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME cli_arap_plain_iterations
+    COMMAND deform-arap ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05" --move "x>0.95"
+            --by 0,0.3,0 --acceleration none --iterations 5 --tolerance 0 -o ${_work}/strip_plain.obj)
+  set_tests_properties(cli_arap_plain_iterations PROPERTIES ENVIRONMENT DEFORM_PROGRESS=1
+    PASS_REGULAR_EXPRESSION "iteration +5 +energy")
+  cli_expect(cli_arap_rejects_bad_acceleration deform-arap 2 "--acceleration: unknown method 'newton'"
+             ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05" --acceleration newton -o ${_work}/x.obj)
 endif()
 
 add_executable(deform-drop deform_drop.cpp)
@@ -48,9 +61,7 @@ if(DEFORM_BUILD_TESTS)
 
   # Bad arguments exit 2, failed files 1; the message names the problem.
   function(drop_expect name code regex)
-    list(JOIN ARGN "|" _args)
-    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -DPROG=$<TARGET_FILE:deform-drop> "-DARGS=${_args}"
-             -DEXPECT_CODE=${code} "-DEXPECT_STDERR=${regex}" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+    cli_expect(${name} deform-drop ${code} ${regex} ${ARGN})
   endfunction()
   drop_expect(cli_drop_rejects_bad_stiffness 2 "--stiffness: '1.5' is not a number in \\[0, 1\\]"
               ${_data}/cube.obj -o ${_work}/x --stiffness 1.5)

@@ -123,15 +123,15 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
   op.n_cells = vertex_cells ? n : static_cast<int>(ns);
   op.cells_are_rows = vertex_cells;
   // The cells by CSR first (cell k: entries cell_ptr[k] .. cell_ptr[k + 1]).
-  std::vector<int> cell_ptr, cell_vtx;
-  if (vertex_cells) {  // cell k touches only k's one ring: L's pattern is the operator's
-    cell_ptr = op.L.ptr;
-    cell_vtx = op.L.idx;
-  } else {
-    cell_ptr.resize(ns + 1);
-    for (std::size_t s = 0; s <= ns; ++s) cell_ptr[s] = static_cast<int>(s) * nv;
-    cell_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
+  // Vertex cells: cell k touches only k's one ring, so L's pattern is the operator's.
+  std::vector<int> element_ptr, element_vtx;
+  if (!vertex_cells) {
+    element_ptr.resize(ns + 1);
+    for (std::size_t s = 0; s <= ns; ++s) element_ptr[s] = static_cast<int>(s) * nv;
+    element_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
   }
+  const std::vector<int>& cell_ptr = vertex_cells ? op.L.ptr : element_ptr;
+  const std::vector<int>& cell_vtx = vertex_cells ? op.L.idx : element_vtx;
   std::vector<double> coef(cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
   auto add = [&](int slot, const Vec& x) { Eigen::Map<Vec>(&coef[static_cast<std::size_t>(slot) * Dim]) += x; };
   int slot[16];
