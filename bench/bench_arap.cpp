@@ -145,18 +145,22 @@ int main(int argc, char** argv) {
           std::printf("compute failed: %s\n", solver.info().to_string().c_str());
           return 1;
         }
-        std::vector<double> per;
-        for (int r = 0; r < reps; ++r) {
+        // Each round: a solve of K iterations, then K solves alone (the floor)
+        // right after, so that the iteration / floor ratio of a round sees
+        // one machine state; medians over rounds (2 * reps + 1 of them).
+        std::vector<double> per, floors, ratios;
+        for (int r = 0; r < 2 * reps + 1; ++r) {
           Eigen::MatrixXd U = s.V;
           const auto res = solver.solve(s.P, U);
           per.push_back(res.time_history.back() / res.iterations);
+          floors.push_back(bench::median_time(K, [&] { solver.repeat_global_step(); }));
+          ratios.push_back(per.back() / floors.back());
         }
-        const double it = bench::median(per);
-        const double floor = bench::median_time(2 * reps + 1, [&] { solver.repeat_global_step(); });
+        const double it = bench::median(per), floor = bench::median(floors), ratio = bench::median(ratios);
         const char* mname = variant.name;
         std::printf("  %-10s precompute %8.4f s  iteration %8.3f ms  solve floor %8.3f ms  (x%.2f)\n", mname, pre,
-                    1e3 * it, 1e3 * floor, it / floor);
-        modes.row(kind, nV, mname, pre, it, floor, it / floor, solver.factor_nonzeros());
+                    1e3 * it, 1e3 * floor, ratio);
+        modes.row(kind, nV, mname, pre, it, floor, ratio, solver.factor_nonzeros());
         if (it < best_iter) best_iter = it, best = &variant;
       }
 
