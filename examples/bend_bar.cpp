@@ -34,8 +34,7 @@ int main(int argc, char** argv) {
 
   using Clock = std::chrono::steady_clock;
   auto t0 = Clock::now();
-  deform::ArapOptions options;  // spokes and rims, tolerance 1e-6
-  options.acceleration = deform::ArapAcceleration::Anderson;
+  deform::ArapOptions options;  // spokes and rims, L-BFGS, tolerance 1e-6
   deform::ArapSolver<double, 3> arap;
   arap.compute(V, F, handles, options);
   if (!arap.info().ok()) {
