@@ -236,7 +236,7 @@ class Lbfgs {
  private:
   static constexpr int kSums = 4 * kMaxMemory + 2;
   // Two threads pay from here: at 10k vertices (30k unknowns) they cut the
-  // passes' share of an iteration from about 20% to 12% (one-off A/B).
+  // passes' share of an iteration from about 16% to 10% (one-off A/B).
   static constexpr Eigen::Index kParallelFrom = 1 << 13;
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMemory, kMaxMemory>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMemory, 1>;
