@@ -1,6 +1,8 @@
 // ARAP solver: core behaviour (3D surfaces, Spokes and SpokesAndRims).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include "arap/arap_fixtures.hpp"
 
 using deform::ArapEnergy;
@@ -196,4 +198,35 @@ TEST_CASE("ARAP Spokes at convergence matches a dense reference") {
   REQUIRE(solver.solve(P, U).status.ok());
   CHECK((U - ref).cwiseAbs().maxCoeff() < 1e-8);
   CHECK((U - V).cwiseAbs().maxCoeff() > 0.1);  // it did deform
+}
+
+// Plain steps take the quadratic term from the global step's own equations,
+// (L x)_free = B - bfix, instead of a pass over L; the reported energy must
+// still be the energy of the returned positions, on one thread and two
+// (threads split from 4096 cells), for every energy, with many fixed rows.
+TEST_CASE("ARAP plain steps report the energy of the returned positions") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  deform::mesh::make_grid(100, 50, 4.0, 2.0, V, F, {0.2, 0.1, 7});
+  std::vector<int> h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
+  for (int i = 0; i < V.rows(); i += 9) h.push_back(i);  // scattered handles: fixed rows inside too
+  std::sort(h.begin(), h.end());
+  h.erase(std::unique(h.begin(), h.end()), h.end());
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 0.7, 0.6, 4.0);
+  for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
+    for (bool parallel : {false, true}) {
+      ArapOptions o;
+      o.energy = energy;
+      o.acceleration = deform::ArapAcceleration::None;
+      o.parallel = parallel;
+      o.max_iterations = 12;
+      o.tolerance = 0;
+      ArapSolver<double, 3> solver;
+      REQUIRE(solver.compute(V, F, h, o).info().ok());
+      Eigen::MatrixXd U = V;
+      const deform::ArapResult r = solver.solve(P, U);
+      REQUIRE(r.status.ok());
+      CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+      CHECK(std::abs(r.energy - solver.energy(U)) <= 1e-11 * r.initial_energy);
+    }
 }

@@ -330,7 +330,9 @@ class ArapSolver {
     detail::CholmodLLT llt;
     // Per-solve buffers, allocated in compute().
     std::vector<Scalar> x, g, x0;        // n by Dim, row-major
-    std::vector<double> B, X, bfix;      // n by Dim, row-major
+    std::vector<double> B, X;            // n by Dim, row-major
+    std::vector<int> bfix_rows;          // rows where bfix (fixed positions, -L_fixed x_fixed) is nonzero, ascending
+    std::vector<double> bfix_vals;       // bfix_rows by Dim
     std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
     detail::Anderson<Scalar> aa;
     detail::Lbfgs<Scalar> lbfgs;
@@ -659,7 +661,6 @@ class ArapSolver {
       m.g.assign(nd, Scalar(0));
       m.B.assign(nd, 0.0);
       m.X.assign(std::is_same_v<Scalar, double> ? 0 : nd, 0.0);  // float only: the double solution
-      m.bfix.assign(nd, 0.0);
       m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
       m.R.assign(m.M.size(), Mat::Identity());
       if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
@@ -721,8 +722,12 @@ class ArapSolver {
   /// the right-hand side b(R) + bfix into B (n by Dim, row-major), using
   /// ws's per-thread buffers, and with grad too, the energy's gradient
   /// 2 (L x - b(R)) on the free rows, 0 on the fixed ones (n by Dim,
-  /// row-major). Returns the energy at x with rotations R.
-  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws, double* grad = nullptr) const {
+  /// row-major). solved: x is the global step's solution for the B passed in
+  /// (double only), so that (L x)_i = B_i - bfix_i on the free rows and the
+  /// quadratic term needs L only on the fixed rows. Returns the energy at x
+  /// with rotations R.
+  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws, double* grad = nullptr,
+                  bool solved = false) const {
     const Model& m = model_;
     const auto& op = m.op;
     const RotationMethod method = m.opts.rotation_method;
@@ -733,34 +738,54 @@ class ArapSolver {
       else
         closest_rotations<Scalar, Dim>(Mk, Rk, count, method);
     };
-    const std::size_t n = static_cast<std::size_t>(op.n), nd = n * Dim;
     if (!B) grad = nullptr;
-    auto quadratic = [&](int i0, int i1) {  // u.(L U) of rows [i0, i1) when the cells are not L's rows
+    solved = solved && B && !grad && std::is_same_v<Scalar, double>;
+    const unsigned char* free = m.free.data();
+    // Rows [i0, i1) before the local step: B = 0, and with `solved`, the
+    // free rows' x.(L x) + x.bfix = x.B.
+    auto start_rows = [&](int i0, int i1) {
       double q = 0;
-      if (!op.cells_are_rows)
-        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i, grad);
+      if (!B) return q;
+      for (std::size_t id = std::size_t(i0) * Dim; id < std::size_t(i1) * Dim; ++id) {
+        if (solved && free[id / Dim]) q += static_cast<double>(x[id]) * B[id];
+        B[id] = 0;
+      }
       return q;
     };
-    auto finish_gradient = [&](int i0, int i1) {  // grad holds L x on rows [i0, i1); B is final there
-      if (!grad) return;
-      for (int i = i0; i < i1; ++i)
-        for (int d = 0; d < Dim; ++d) {
-          double& gi = grad[static_cast<std::size_t>(i) * Dim + d];
-          const std::size_t id = static_cast<std::size_t>(i) * Dim + d;
-          gi = m.free[i] ? 2.0 * (gi - B[id] + m.bfix[id]) : 0.0;
+    // Rows [i0, i1) after it (B holds b(R) there): the gradient, then bfix
+    // added (fixed rows: their positions), and the quadratic term's rest.
+    auto finish_rows = [&](int i0, int i1) {
+      double q = 0;
+      if (!solved && !op.cells_are_rows)  // u.(L U) row by row: the local step adds it for vertex cells only
+        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i, grad);
+      if (!B) return q;
+      if (grad)
+        for (std::size_t id = std::size_t(i0) * Dim; id < std::size_t(i1) * Dim; ++id)
+          grad[id] = free[id / Dim] ? 2.0 * (grad[id] - B[id]) : 0.0;
+      const auto first = std::lower_bound(m.bfix_rows.begin(), m.bfix_rows.end(), i0);
+      for (auto r = first; r != m.bfix_rows.end() && *r < i1; ++r) {
+        const int i = *r;
+        const double* v = &m.bfix_vals[static_cast<std::size_t>(r - m.bfix_rows.begin()) * Dim];
+        for (int d = 0; d < Dim; ++d) B[std::size_t(i) * Dim + d] += v[d];
+        if (!solved) continue;
+        if (free[i]) {
+          for (int d = 0; d < Dim; ++d) q -= static_cast<double>(x[i * Dim + d]) * v[d];
+        } else {
+          q += detail::laplacian_row_quadratic(op, x, i);
         }
+      }
+      return q;
     };
-    auto start_rhs = [&](int i0, int i1) {  // B = bfix on rows [i0, i1)
-      if (B) std::copy(m.bfix.data() + std::size_t(i0) * Dim, m.bfix.data() + std::size_t(i1) * Dim, B + std::size_t(i0) * Dim);
-    };
-    const unsigned char* free = m.free.data();
+    const bool rows = !solved;  // the local step adds u.(L U) (vertex cells)
     double e = 0;
 #ifdef _OPENMP
     if (m.threads > 1 && op.n_cells >= 4096) {
+      const std::size_t nd = static_cast<std::size_t>(op.n) * Dim;
 #pragma omp parallel num_threads(m.threads) reduction(+ : e)
       {
         const long T = omp_get_num_threads(), t = omp_get_thread_num();
         auto split = [&](long count, long part) { return static_cast<int>(count * part / T); };
+        const int i0 = split(op.n, t), i1 = split(op.n, t + 1);
         // See Workspace: rows shared with other threads go to t's zeroed buffer.
         detail::RhsTarget out;
         out.B = B;
@@ -768,18 +793,16 @@ class ArapSolver {
           out.shared_B = ws->scratch.data() + (t - 1) * nd;
           out.shared = static_cast<std::size_t>(T) == ws->shared.size() ? ws->shared[t] : detail::RowRange{0, op.n - 1};
         }
+        e += start_rows(i0, i1);
         if (B) {
-          start_rhs(split(op.n, t), split(op.n, t + 1));
 #pragma omp barrier
         }
         e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), M, R, fit,
-                                                  free, out, grad);
-        e += quadratic(split(op.n, t), split(op.n, t + 1));
+                                                  free, out, rows, grad);
         if (B) {
           ws->rows[t] = out.written;
 #pragma omp barrier
           // Each thread completes its slice of B's rows and re-zeroes the buffers there.
-          const int i0 = split(op.n, t), i1 = split(op.n, t + 1);
           for (long u = 1; u < T; ++u) {
             double* Bu = ws->scratch.data() + (u - 1) * nd;
             const int lo = std::max(i0, ws->rows[u].lo), hi = std::min(i1 - 1, ws->rows[u].hi);
@@ -788,28 +811,27 @@ class ArapSolver {
               Bu[id] = 0;
             }
           }
-          finish_gradient(i0, i1);
         }
+        e += finish_rows(i0, i1);
       }
       return e + op.rest_energy;
     }
 #endif
     (void)ws;
-    start_rhs(0, op.n);
+    e = start_rows(0, op.n);
     detail::RhsTarget out;
     out.B = B;
-    e = detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, out, grad);
-    e += quadratic(0, op.n);
-    finish_gradient(0, op.n);
+    e += detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, out, rows, grad);
+    e += finish_rows(0, op.n);
     return e + op.rest_energy;
   }
 
   /// The solve's local step at `at`: energy, rotations, right-hand side,
   /// and with L-BFGS the gradient (into `grad`, by default the current one).
-  double local_step(const Scalar* at, double* grad = nullptr) {
+  double local_step(const Scalar* at, double* grad = nullptr, bool solved = false) {
     Model& m = model_;
     if (!grad && m.opts.acceleration == ArapAcceleration::Lbfgs) grad = m.lbfgs.gradient();
-    return evaluate(at, m.M.data(), m.R.data(), m.B.data(), &m.ws, grad);
+    return evaluate(at, m.M.data(), m.R.data(), m.B.data(), &m.ws, grad, solved);
   }
 
   /// One L-BFGS iteration after the global step from x (g = G(x); B and the
@@ -883,18 +905,23 @@ class ArapSolver {
     for (Eigen::Index h = 0; h < nh; ++h)
       if (m.handle_act[h] >= 0)
         for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = static_cast<Scalar>(P(h, d));
-    // Fixed rows of B are the fixed positions; free rows get -L_fixed x_fixed.
-    std::fill(m.bfix.begin(), m.bfix.end(), 0.0);
+    // bfix, on the rows it touches: fixed rows' positions, and free rows
+    // next to fixed ones -L_fixed x_fixed. (The capacity stays: later solves allocate nothing.)
+    m.bfix_rows.clear();
+    m.bfix_vals.clear();
     for (int i = 0; i < n; ++i) {
-      if (!m.free[i]) {
-        for (int d = 0; d < Dim; ++d) m.bfix[i * Dim + d] = static_cast<double>(m.x[i * Dim + d]);
-        continue;
-      }
-      for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s) {
+      double v[Dim];
+      bool touched = !m.free[i];
+      for (int d = 0; d < Dim; ++d) v[d] = touched ? static_cast<double>(m.x[i * Dim + d]) : 0.0;
+      for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1] && m.free[i]; ++s) {
         const int j = op.L.idx[s];
-        if (!m.free[j])
-          for (int d = 0; d < Dim; ++d) m.bfix[i * Dim + d] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
+        if (m.free[j]) continue;
+        touched = true;
+        for (int d = 0; d < Dim; ++d) v[d] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
       }
+      if (!touched) continue;
+      m.bfix_rows.push_back(i);
+      m.bfix_vals.insert(m.bfix_vals.end(), v, v + Dim);
     }
 
     const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
@@ -948,7 +975,7 @@ class ArapSolver {
         } else {
           m.x.swap(m.g);  // g is rewritten by the next global step
         }
-        En = local_step(m.x.data());
+        En = local_step(m.x.data(), nullptr, !aa || first_from_guess);  // x solves the system for B unless accelerated
         if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
           std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
           local_step(m.x.data());

@@ -7,12 +7,19 @@
 // where L = sum_t w (d_i - d_j)(d_i - d_j)^T. c_ki = sum over terms of cell k
 // of +w e (i first) or -w e (i second). Stored by cell: one pass over a cell
 // gives M_k and, once R_k is known, scatters R_k c_ki into b.
+// Each term adds +w e and -w e, so sum_i c_ki = 0, and the rows of L sum to
+// 0: relative to an anchor vertex a of cell k,
+//   M_k = sum_{i != a} (u_i - u_a) c_ki^T,  b_a -= sum_{i != a} R_k c_ki,
+//   (L U)_k = sum_{i != k} L_ki (u_i - u_k)   (vertex cells, a = k),
+// so the anchor's entry is not stored (a seventh of a triangle mesh's
+// entries) and M_k's rounding does not grow with the distance to the origin.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstddef>
 #include <limits>
+#include <numeric>
 #include <type_traits>
 #include <vector>
 
@@ -34,8 +41,9 @@ inline double cell_multiplicity(CellModel m, int nv) {
 
 /// The cells are stored in blocks of kLanes, one cell per SIMD lane, so that
 /// the local step runs across cells: entry j of every cell of block b sits
-/// at slot block_ptr[b] + j; a block has as many slots as its longest cell,
-/// and the shorter cells are padded with coefficient-0 entries.
+/// at slot block_ptr[b] + j; a block has as many slots as its longest cell
+/// (anchor entries left out), and the shorter cells are padded with
+/// coefficient-0 entries.
 template <class Scalar, int Dim>
 struct ArapOperator {
   static constexpr int kLanes = 8;
@@ -45,9 +53,10 @@ struct ArapOperator {
   CsrPattern L;     ///< pattern of L (n by n, symmetric, full)
   std::vector<double> L_val;
   std::vector<int> block_ptr;      ///< n_blocks + 1: each block's first slot
-  std::vector<int> lane_vtx;       ///< slots by kLanes: vertex i of entry (k, i); padding: a vertex of cell k
+  std::vector<int> lane_vtx;       ///< slots by kLanes: vertex i != anchor of entry (k, i); padding: cell k's anchor
   std::vector<Scalar> lane_coef;   ///< slots by Dim by kLanes: c_ki; padding 0
   std::vector<double> lane_L;      ///< slots by kLanes: L(k, i) when cells_are_rows (else empty); padding 0
+  std::vector<int> anchor;         ///< n_blocks * kLanes: cell k's anchor (vertex k for vertex cells; padding 0)
   bool cells_are_rows = false;     ///< cell k is vertex k, with L's row pattern (Spokes, SpokesAndRims)
   double rest_energy = 0;          ///< tr(V^T L V)
 
@@ -77,17 +86,25 @@ void build_arap_laplacian(CellModel model, const int* S, std::size_t ns, int nv,
   }
 }
 
-/// Copies cells given by CSR (cell_ptr, cell_vtx, coef: Dim per entry) into
-/// op's blocks of kLanes (see ArapOperator).
+/// Copies cells given by CSR (cell_ptr, cell_vtx, coef: Dim per entry) and
+/// their anchors into op's blocks of kLanes (see ArapOperator), leaving out
+/// the entries of each cell's anchor.
 template <class Scalar, int Dim>
 void lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cell_vtx, const std::vector<double>& coef,
-                   ArapOperator<Scalar, Dim>& op) {
+                   const std::vector<int>& anchor, ArapOperator<Scalar, Dim>& op) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   op.n_blocks = (op.n_cells + W - 1) / W;
+  op.anchor.assign(static_cast<std::size_t>(op.n_blocks) * W, 0);
+  std::copy(anchor.begin(), anchor.end(), op.anchor.begin());
+  auto stored = [&](int s, int k) { return cell_vtx[s] != anchor[k]; };
   op.block_ptr.assign(static_cast<std::size_t>(op.n_blocks) + 1, 0);
   for (int b = 0; b < op.n_blocks; ++b) {
     int longest = 0;
-    for (int k = b * W; k < std::min(op.n_cells, (b + 1) * W); ++k) longest = std::max(longest, cell_ptr[k + 1] - cell_ptr[k]);
+    for (int k = b * W; k < std::min(op.n_cells, (b + 1) * W); ++k) {
+      int count = 0;
+      for (int s = cell_ptr[k]; s < cell_ptr[k + 1]; ++s) count += stored(s, k);
+      longest = std::max(longest, count);
+    }
     op.block_ptr[b + 1] = op.block_ptr[b] + longest;
   }
   const std::size_t slots = static_cast<std::size_t>(op.block_ptr[op.n_blocks]);
@@ -95,19 +112,18 @@ void lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cel
   op.lane_coef.assign(slots * Dim * W, Scalar(0));
   op.lane_L.assign(op.cells_are_rows ? slots * W : 0, 0.0);
   for (int k = 0; k < op.n_cells; ++k) {
-    const int b = k / W, l = k % W, count = cell_ptr[k + 1] - cell_ptr[k];
-    for (int j = 0; j < op.block_ptr[b + 1] - op.block_ptr[b]; ++j) {
-      const std::size_t slot = static_cast<std::size_t>(op.block_ptr[b] + j);
-      if (j >= count) {  // padding: a vertex the cell has, so that no other row is touched
-        op.lane_vtx[slot * W + l] = count > 0 ? cell_vtx[cell_ptr[k]] : 0;
-        continue;
-      }
-      const int s = cell_ptr[k] + j;
+    const int b = k / W, l = k % W;
+    int j = 0;
+    for (int s = cell_ptr[k]; s < cell_ptr[k + 1]; ++s) {
+      if (!stored(s, k)) continue;
+      const std::size_t slot = static_cast<std::size_t>(op.block_ptr[b] + j++);
       op.lane_vtx[slot * W + l] = cell_vtx[s];
       for (int d = 0; d < Dim; ++d)
         op.lane_coef[(slot * Dim + d) * W + l] = static_cast<Scalar>(coef[static_cast<std::size_t>(s) * Dim + d]);
       if (op.cells_are_rows) op.lane_L[slot * W + l] = op.L_val[s];
     }
+    for (; j < op.block_ptr[b + 1] - op.block_ptr[b]; ++j)  // padding: the anchor, so that no other row is touched
+      op.lane_vtx[static_cast<std::size_t>(op.block_ptr[b] + j) * W + l] = anchor[k];
   }
 }
 
@@ -124,11 +140,14 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
   op.cells_are_rows = vertex_cells;
   // The cells by CSR first (cell k: entries cell_ptr[k] .. cell_ptr[k + 1]).
   // Vertex cells: cell k touches only k's one ring, so L's pattern is the operator's.
-  std::vector<int> element_ptr, element_vtx;
+  std::vector<int> element_ptr, element_vtx, anchor(static_cast<std::size_t>(op.n_cells));
   if (!vertex_cells) {
     element_ptr.resize(ns + 1);
     for (std::size_t s = 0; s <= ns; ++s) element_ptr[s] = static_cast<int>(s) * nv;
     element_vtx.assign(S, S + ns * static_cast<std::size_t>(nv));
+    for (std::size_t s = 0; s < ns; ++s) anchor[s] = S[s * nv];
+  } else {
+    std::iota(anchor.begin(), anchor.end(), 0);
   }
   const std::vector<int>& cell_ptr = vertex_cells ? op.L.ptr : element_ptr;
   const std::vector<int>& cell_vtx = vertex_cells ? op.L.idx : element_vtx;
@@ -153,7 +172,7 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
       }
     }
   }
-  lay_out_cells(cell_ptr, cell_vtx, coef, op);
+  lay_out_cells(cell_ptr, cell_vtx, coef, anchor, op);
 
   op.rest_energy = 0;
   for (int i = 0; i < n; ++i) {
@@ -199,8 +218,10 @@ template <class Scalar, int Dim>
 RowRange cell_rows(const ArapOperator<Scalar, Dim>& op, int k0, int k1) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   RowRange r;
-  for (int k = k0; k < k1; ++k)
+  for (int k = k0; k < k1; ++k) {
+    r.add(op.anchor[k]);
     for (int s = op.block_ptr[k / W]; s < op.block_ptr[k / W + 1]; ++s) r.add(op.lane_vtx[static_cast<std::size_t>(s) * W + k % W]);
+  }
   return r;
 }
 
@@ -209,39 +230,49 @@ RowRange cell_rows(const ArapOperator<Scalar, Dim>& op, int k0, int k1) {
 /// chunks whose coefficients are read from memory once and reused from cache:
 ///   M_k = sum_i u_i c_ki^T (eq. 5),  R_k = fit(M_k),  b_i += R_k c_ki (eq. 9),
 /// the last added into out (n by Dim, row-major) at rows where free[i];
-/// out.B null: energy only. U: n by Dim, row-major. LU, if given and the cells
-/// are L's rows, receives L U there (n by Dim, row-major; the gradient's
-/// first term). fit(M, R, count) fits a run of rotations. Returns this
-/// range's share of E - rest_energy, that is -2 sum_k <R_k, M_k> (= -2 u.b),
-/// plus u.(L U) of its rows when the cells are L's rows (vertex cells;
-/// otherwise the caller adds that term).
+/// out.B null: energy only. U: n by Dim, row-major. With `rows` (vertex
+/// cells only), u.(L U) of the cells' rows is added to the result, and LU,
+/// if given, receives L U there (n by Dim, row-major; the gradient's first
+/// term). fit(M, R, count) fits a run of rotations. Returns this range's
+/// share of E - rest_energy less the quadratic term u.(L U) (unless `rows`),
+/// that is -2 sum_k <R_k, M_k> (= -2 u.b).
 template <class Scalar, int Dim, class Fit>
 double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
                        Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R, Fit&& fit,
-                       const unsigned char* free, RhsTarget& out, double* LU = nullptr) {
+                       const unsigned char* free, RhsTarget& out, bool rows, double* LU = nullptr) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   constexpr int kChunk = 16 * W;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
   double quadratic = 0, cross = 0;
   double* const B = out.B;
   RowRange written = out.written;
-  // M of the block's cells (and, for vertex cells, L U over the same
-  // entries), lane by lane in local arrays the compiler keeps in vector registers.
+  auto add_row = [&](int i, const Scalar (&v)[Dim][W], int l, Scalar sign) {
+    if (!free[i]) return;
+    double* to = B;
+    if (out.shared.contains(i)) to = out.shared_B, written.add(i);
+    for (int d = 0; d < Dim; ++d) to[static_cast<std::size_t>(i) * Dim + d] += static_cast<double>(sign * v[d][l]);
+  };
+  // M of the block's cells (and, with rows_too, L U over the same entries),
+  // lane by lane in local arrays the compiler keeps in vector registers.
   auto covariances = [&](auto rows_too, int b, int lanes) {
+    const int* anchor = &op.anchor[static_cast<std::size_t>(b) * W];
+    Scalar ua[Dim][W];
+    for (int a = 0; a < Dim; ++a)
+      for (int l = 0; l < W; ++l) ua[a][l] = U[anchor[l] * Dim + a];
     Scalar m[Dim * Dim][W] = {};
     double lu[Dim][W] = {};
     for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
       const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
       const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W];
-      Scalar u[Dim][W];
+      Scalar du[Dim][W];
       for (int a = 0; a < Dim; ++a)
-        for (int l = 0; l < W; ++l) u[a][l] = U[vtx[l] * Dim + a];
+        for (int l = 0; l < W; ++l) du[a][l] = U[vtx[l] * Dim + a] - ua[a][l];
       for (int e = 0; e < Dim; ++e)
         for (int a = 0; a < Dim; ++a)
-          for (int l = 0; l < W; ++l) m[a + e * Dim][l] += u[a][l] * c[e * W + l];
+          for (int l = 0; l < W; ++l) m[a + e * Dim][l] += du[a][l] * c[e * W + l];
       if constexpr (decltype(rows_too)::value) {
         const double* w = &op.lane_L[static_cast<std::size_t>(s) * W];
         for (int a = 0; a < Dim; ++a)
-          for (int l = 0; l < W; ++l) lu[a][l] += w[l] * static_cast<double>(u[a][l]);
+          for (int l = 0; l < W; ++l) lu[a][l] += w[l] * static_cast<double>(du[a][l]);
       }
     }
     for (int l = 0; l < lanes; ++l) {
@@ -250,16 +281,18 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
       if constexpr (decltype(rows_too)::value) {
         for (int a = 0; a < Dim; ++a) {
           if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
-          quadratic += static_cast<double>(U[k * Dim + a]) * lu[a][l];
+          quadratic += static_cast<double>(ua[a][l]) * lu[a][l];
         }
       }
     }
   };
-  // b_i += R_k c_ki for the block's cells, the products across lanes.
+  // b_i += R_k c_ki for the block's cells, the products across lanes; their
+  // sum leaves the anchor's row.
   auto scatter = [&](int b, int lanes) {
     Scalar r[Dim * Dim][W] = {};
     for (int l = 0; l < lanes; ++l)
       for (int e = 0; e < Dim * Dim; ++e) r[e][l] = R[b * W + l](e);
+    Scalar total[Dim][W] = {};
     for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
       const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
       const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W];
@@ -267,20 +300,18 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
       for (int e = 0; e < Dim; ++e)
         for (int d = 0; d < Dim; ++d)
           for (int l = 0; l < W; ++l) rc[d][l] += r[d + e * Dim][l] * c[e * W + l];
-      for (int l = 0; l < lanes; ++l) {
-        const int i = vtx[l];
-        if (!free[i]) continue;
-        double* to = B;
-        if (out.shared.contains(i)) to = out.shared_B, written.add(i);
-        for (int d = 0; d < Dim; ++d) to[static_cast<std::size_t>(i) * Dim + d] += static_cast<double>(rc[d][l]);
-      }
+      for (int d = 0; d < Dim; ++d)
+        for (int l = 0; l < W; ++l) total[d][l] += rc[d][l];
+      for (int l = 0; l < lanes; ++l) add_row(vtx[l], rc, l, Scalar(1));
     }
+    for (int l = 0; l < lanes; ++l) add_row(op.anchor[static_cast<std::size_t>(b) * W + l], total, l, Scalar(-1));
   };
+  const bool with_rows = rows && op.cells_are_rows;
   for (int c0 = k0; c0 < k1; c0 += kChunk) {
     const int c1 = std::min(k1, c0 + kChunk);
     for (int b = c0 / W; b * W < c1; ++b) {
       const int lanes = std::min(W, c1 - b * W);
-      if (op.cells_are_rows)
+      if (with_rows)
         covariances(std::true_type{}, b, lanes);
       else
         covariances(std::false_type{}, b, lanes);
