@@ -485,7 +485,15 @@ class CholmodLLT {
     cholmod_sparse* C = cholmod_ptranspose(&a, 2, perm, nullptr, 0, &common_);  // A(p, p)', upper
     if (!C) return 0;
     if (factor_->xtype == CHOLMOD_PATTERN) {
+      // rowfac fills each column to exactly the analysis's count: no slack
+      // (by default each column gets 20% + 5 more), so a quarter less memory
+      // to fault in here and to stream in every solve. Row updates grow the
+      // columns they need to (CHOLMOD reallocates those, with the defaults).
+      const double grow1 = common_.grow1;
+      const size_t grow2 = common_.grow2;
+      common_.grow1 = 1.0, common_.grow2 = 0;
       cholmod_change_factor(CHOLMOD_REAL, 0, 0, 0, 1, factor_, &common_);
+      common_.grow1 = grow1, common_.grow2 = grow2;
     } else {  // refactorization: empty every column, as rowfac does for a full range
       factor_->minor = static_cast<size_t>(n_);
       int* nz = static_cast<int*>(factor_->nz);
