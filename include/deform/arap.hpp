@@ -585,7 +585,10 @@ class ArapSolver {
     std::vector<int> glob2act(static_cast<std::size_t>(n), -1);
     std::vector<int> Sa;
     std::vector<double> wa;
+    Sa.reserve(nsg * nv);
+    wa.reserve(nsg * ne);
     m.act2glob.clear();
+    m.act2glob.reserve(static_cast<std::size_t>(n));
     for (std::size_t s = 0; s < nsg; ++s) {
       if (!touches(near, s)) continue;
       for (int c = 0; c < nv; ++c) {
