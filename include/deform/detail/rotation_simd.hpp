@@ -424,27 +424,63 @@ inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
 }
 
 #ifdef DEFORM_ROTATION_SIMD
-/// One warm-start lane group: V::width matrices; R holds R_prev on entry (R
-/// may alias M: all is read first). Lanes failing warm_kernel's certificate run cold Fast.
+/// Inputs whose warm start failed, redone cold in SIMD groups of SimdD::width
+/// (one scalar cold call costs about as much as a whole group).
+template <class Scalar>
+struct ColdQueue {
+  static constexpr int kCapacity = SimdD2::width + SimdD::width;
+  Eigen::Matrix<Scalar, 3, 3> M[kCapacity];
+  std::size_t where[kCapacity];
+  int count = 0;
+  /// Fits the first SimdD::width queued inputs (padded with identities) and
+  /// writes them to R at their indices.
+  void flush_group(Eigen::Matrix<Scalar, 3, 3>* R) {
+    const int k = count < SimdD::width ? count : SimdD::width;
+    for (int l = k; l < SimdD::width; ++l) M[l].setIdentity();
+    closest_rotations_fast3_group<SimdD, Scalar>(M, M);
+    for (int l = 0; l < k; ++l) R[where[l]] = M[l];
+    for (int l = k; l < count; ++l) M[l - k] = M[l], where[l - k] = where[l];
+    count -= k;
+  }
+};
+
+/// One warm-start lane group at M + b, R + b: R holds R_prev on entry (R
+/// may alias M: all is read first). Lanes failing warm_kernel's certificate
+/// join `cold`.
 template <class V, class Scalar>
-inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R) {
+inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R,
+                                          std::size_t b, ColdQueue<Scalar>& cold) {
+  constexpr int W = V::width;
   V m[9], p[9], r[9];  // column-major, as warm_kernel reads
-  load_lanes(M->data(), m);
-  load_lanes(R->data(), p);
+  load_lanes(M[b].data(), m);
+  load_lanes(R[b].data(), p);
   const unsigned ok = lane_bits(warm_kernel<false, V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
-  commit_lanes(ok, r, m, R);
+  if (ok != (1u << W) - 1) {
+    alignas(64) double saved[9][W];
+    for (int k = 0; k < 9; ++k) m[k].store(saved[k]);
+    for (int l = 0; l < W; ++l) {
+      if (ok & (1u << l)) continue;
+      for (int k = 0; k < 9; ++k) cold.M[cold.count].data()[k] = static_cast<Scalar>(saved[k][l]);
+      cold.where[cold.count++] = b + static_cast<std::size_t>(l);
+    }
+  }
+  store_lanes(r, R[b].data());
 }
 #endif
 
-/// Batch warm start 3D: SIMD groups where compiled for them, scalar tail.
+/// Batch warm start 3D: SIMD groups where compiled for them (the failed
+/// lanes cold, in groups too), scalar tail.
 template <class Scalar>
 inline void closest_rotations_warm3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R,
                                     std::size_t n) {
   std::size_t i = 0;
 #ifdef DEFORM_ROTATION_SIMD
+  ColdQueue<Scalar> cold;
   i = for_lane_groups(n, [&](auto lanes, std::size_t b) {
-    closest_rotations_warm3_group<decltype(lanes), Scalar>(M + b, R + b);
+    closest_rotations_warm3_group<decltype(lanes), Scalar>(M, R, b, cold);
+    while (cold.count >= SimdD::width) cold.flush_group(R);
   });
+  while (cold.count > 0) cold.flush_group(R);
 #endif
   for (; i < n; ++i) R[i] = rotation_warm_or_cold3<Scalar>(M[i], R[i]);
 }
