@@ -72,17 +72,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     FUZZ_CHECK(U.allFinite());
     // Monotone up to rounding: energies near zero carry cancellation error of
     // the order of eps times the problem's scale, and an ill-conditioned
-    // system (slivers with negative weights) amplifies it by 1 / rcond. The
-    // scale includes the result's size: with weights of both signs a solve
-    // can run off to |U| ~ 1e8, where the energy is the difference of terms
-    // of size |L| |U|^2 far larger than itself, and two evaluations of the
-    // same U (summed in different orders) differ by 1e-9 of it (corpus
-    // regress_energy_cancellation.bin).
-    const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm() + U.squaredNorm();
-    const double relative = 1e-9 + 64 * 2.2e-16 / std::max(solver.rcond(), 1e-300);
+    // system (slivers with negative weights) amplifies it by 1 / rcond.
+    // The energy is a difference of terms of size |L| |U|^2, which can be far
+    // larger than itself: with weights of both signs a solve can run off to
+    // |U| ~ 1e8 to 1e11, where two evaluations of one U (summed in different
+    // orders) differ by 1e-9 to 1e-6 of the energy (corpus
+    // regress_energy_cancellation*.bin). |L| is not known here; 64 eps /
+    // rcond, which grows with the spread of the weights, times |U|^2 stands
+    // in for that term's rounding.
+    const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
+    const double rounding = 64 * 2.2e-16 / std::max(solver.rcond(), 1e-300);
+    const double relative = 1e-9 + rounding;
+    const double size = U.squaredNorm();
     for (size_t i = 1; i < r.energy_history.size(); ++i)
-      FUZZ_CHECK(r.energy_history[i] <=
-                 r.energy_history[i - 1] + relative * std::abs(r.energy_history[i - 1]) + 1e-12 * scale);
+      FUZZ_CHECK(r.energy_history[i] <= r.energy_history[i - 1] + relative * std::abs(r.energy_history[i - 1]) +
+                                             rounding * size + 1e-12 * scale);
   } else {
     FUZZ_CHECK(!r.status.message().empty());
     FUZZ_CHECK(U.cwiseEqual(before).count() == U.size() || !before.allFinite());
