@@ -75,9 +75,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // system (slivers with negative weights) amplifies it by 1 / rcond.
     // The energy is a difference of terms of size |L| |U|^2, which can be far
     // larger than itself: with weights of both signs a solve can run off to
-    // |U| ~ 1e8 to 1e11, where two evaluations of one U (summed in different
-    // orders) differ by 1e-9 to 1e-6 of the energy (corpus
-    // regress_energy_cancellation*.bin). |L| is not known here; 64 eps /
+    // |U| ~ 1e8 to 1e11, where rounding reaches 1e-9 to 1e-6 of the energy
+    // (corpus regress_energy_cancellation*.bin: two summation orders of one
+    // U differ by 1e-9 in the first). |L| is not known here; 64 eps /
     // rcond, which grows with the spread of the weights, times |U|^2 stands
     // in for that term's rounding.
     const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
