@@ -21,10 +21,8 @@ TEST_CASE("ARAP twists a tube with monotone energy, handles exact") {
     o.max_iterations = 50;
     o.tolerance = 0;
     ArapSolver<double, 3> solver;
-    REQUIRE(solver.compute(V, F, h, o).info().ok());
-    Eigen::MatrixXd U = V;
-    const deform::ArapResult r = solver.solve(P, U);
-    REQUIRE(r.status.ok());
+    Eigen::MatrixXd U;
+    const deform::ArapResult r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
     CHECK(r.iterations == 50);
     REQUIRE(r.energy_history.size() == 50);
     CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
@@ -222,10 +220,8 @@ TEST_CASE("ARAP plain steps report the energy of the returned positions") {
       o.max_iterations = 12;
       o.tolerance = 0;
       ArapSolver<double, 3> solver;
-      REQUIRE(solver.compute(V, F, h, o).info().ok());
-      Eigen::MatrixXd U = V;
-      const deform::ArapResult r = solver.solve(P, U);
-      REQUIRE(r.status.ok());
+      Eigen::MatrixXd U;
+      const deform::ArapResult r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
       CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
       CHECK(std::abs(r.energy - solver.energy(U)) <= 1e-11 * r.initial_energy);
     }

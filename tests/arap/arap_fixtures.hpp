@@ -1,6 +1,7 @@
 // Shared meshes and scenarios for the ARAP tests.
 #pragma once
 
+#include <catch2/catch.hpp>
 #include <deform/arap.hpp>
 #include <deform/mesh/generators.hpp>
 
@@ -38,6 +39,18 @@ inline Eigen::MatrixXd targets(const Eigen::MatrixXd& V, const std::vector<int>&
     P.row(static_cast<Eigen::Index>(k)) = p.head(V.cols()).transpose();
   }
   return P;
+}
+
+/// compute() with options o, then solve() towards P from U = V (both must
+/// succeed); U receives the result.
+inline deform::ArapResult compute_and_solve(deform::ArapSolver<double, 3>& solver, const Eigen::MatrixXd& V,
+                                            const Eigen::MatrixXi& F, const std::vector<int>& h,
+                                            const Eigen::MatrixXd& P, const deform::ArapOptions& o, Eigen::MatrixXd& U) {
+  REQUIRE(solver.compute(V, F, h, o).info().ok());
+  U = V;
+  deform::ArapResult r = solver.solve(P, U);
+  REQUIRE(r.status.ok());
+  return r;
 }
 
 /// Largest increase along an energy history (<= 0 when non-increasing).

@@ -43,17 +43,10 @@ inline CsrPattern simplex_adjacency(const int* S, std::size_t ns, int nv, int n)
   P.ptr.assign(static_cast<std::size_t>(n) + 1, 0);
   P.idx.reserve(raw.size() / 2 + static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
-    // Rows hold a one-ring twice over (a dozen entries): insertion sort beats std::sort there.
-    int* const b = raw.data() + start[i];
-    const int len = start[i + 1] - start[i];
-    for (int k = 1; k < len; ++k) {
-      const int v = b[k];
-      int j = k;
-      for (; j > 0 && b[j - 1] > v; --j) b[j] = b[j - 1];
-      b[j] = v;
-    }
-    for (int k = 0; k < len; ++k)
-      if (k == 0 || b[k] != b[k - 1]) P.idx.push_back(b[k]);
+    auto b = raw.begin() + start[i], e = raw.begin() + start[i + 1];
+    std::sort(b, e);
+    e = std::unique(b, e);
+    P.idx.insert(P.idx.end(), b, e);
     P.ptr[i + 1] = static_cast<int>(P.idx.size());
   }
   return P;

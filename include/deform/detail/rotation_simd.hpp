@@ -338,27 +338,32 @@ inline void store_lanes(const SimdD2 (&m)[9], Scalar* b) {
   store_lanes(hi, b + 9 * SimdD::width);
 }
 
-/// Write-back of a lane group: all lanes from r (column-major entries), then
-/// the lanes not in `ok` again by the scalar cold Fast path on their input
-/// `in` (saved first: R may alias M).
-template <class V, class Scalar>
-inline void commit_lanes(unsigned ok, const V (&r)[9], const V (&in)[9], Eigen::Matrix<Scalar, 3, 3>* R) {
-  static_assert(sizeof(Eigen::Matrix<Scalar, 3, 3>) == 9 * sizeof(Scalar), "3x3 matrices must be unpadded");
+/// Calls failed(l, M_l) for each lane l not in `ok`, M_l its input matrix
+/// from `in` (column-major entries, held in registers: R may alias M).
+template <class V, class Failed>
+inline void for_failed_lanes(unsigned ok, const V (&in)[9], Failed&& failed) {
   constexpr int W = V::width;
-  if (ok == (1u << W) - 1) {
-    store_lanes(r, R->data());
-    return;
-  }
+  if (ok == (1u << W) - 1) return;
   alignas(64) double saved[9][W];
   for (int k = 0; k < 9; ++k) in[k].store(saved[k]);
-  store_lanes(r, R->data());
   for (int l = 0; l < W; ++l) {
     if (ok & (1u << l)) continue;
     Mat3d Ml;
     for (int k = 0; k < 9; ++k) Ml.data()[k] = saved[k][l];
+    failed(l, Ml);
+  }
+}
+
+/// Write-back of a lane group: all lanes from r (column-major entries), then
+/// the lanes not in `ok` again by the scalar cold Fast path on their input `in`.
+template <class V, class Scalar>
+inline void commit_lanes(unsigned ok, const V (&r)[9], const V (&in)[9], Eigen::Matrix<Scalar, 3, 3>* R) {
+  static_assert(sizeof(Eigen::Matrix<Scalar, 3, 3>) == 9 * sizeof(Scalar), "3x3 matrices must be unpadded");
+  store_lanes(r, R->data());
+  for_failed_lanes(ok, in, [&](int l, const Mat3d& Ml) {
     RotationPath path;
     R[l] = rotation_fast3(Ml, path).template cast<Scalar>();
-  }
+  });
 }
 
 /// One lane group: V::width matrices from M, results to R (may alias M).
@@ -450,20 +455,14 @@ struct ColdQueue {
 template <class V, class Scalar>
 inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen::Matrix<Scalar, 3, 3>* R,
                                           std::size_t b, ColdQueue<Scalar>& cold) {
-  constexpr int W = V::width;
   V m[9], p[9], r[9];  // column-major, as warm_kernel reads
   load_lanes(M[b].data(), m);
   load_lanes(R[b].data(), p);
   const unsigned ok = lane_bits(warm_kernel<false, V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
-  if (ok != (1u << W) - 1) {
-    alignas(64) double saved[9][W];
-    for (int k = 0; k < 9; ++k) m[k].store(saved[k]);
-    for (int l = 0; l < W; ++l) {
-      if (ok & (1u << l)) continue;
-      for (int k = 0; k < 9; ++k) cold.M[cold.count].data()[k] = static_cast<Scalar>(saved[k][l]);
-      cold.where[cold.count++] = b + static_cast<std::size_t>(l);
-    }
-  }
+  for_failed_lanes(ok, m, [&](int l, const Mat3d& Ml) {
+    cold.M[cold.count] = Ml.template cast<Scalar>();
+    cold.where[cold.count++] = b + static_cast<std::size_t>(l);
+  });
   store_lanes(r, R[b].data());
 }
 #endif
