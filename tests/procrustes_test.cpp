@@ -31,6 +31,7 @@ void check_class(RotationInput c) {
   // warm start from the optimum turned by ~0.05 rad, and from a random rotation
   deform::detail::RotationInputGenerator<Scalar, 3> gen(7);
   Mats<Scalar, 3> Rw(M.size()), Rr(M.size()), Rb(M.size());
+  std::vector<float> q(4 * M.size());  // the same starts as single-precision quaternions (ARAP's warm state)
   for (std::size_t i = 0; i < M.size(); ++i) {
     const Mat R0 = deform::closest_rotation<Scalar, 3>(M[i], RotationMethod::JacobiSvd);
     Eigen::Matrix<long double, 3, 1> axis(gen.normal(), gen.normal(), gen.normal());
@@ -38,11 +39,19 @@ void check_class(RotationInput c) {
     Rw[i] = deform::closest_rotation_warm<Scalar, 3>(M[i], Mat(R0 * turn));
     Rr[i] = deform::closest_rotation_warm<Scalar, 3>(M[i], Mat(gen.rot().template cast<Scalar>()));
     Rb[i] = R0 * turn;
+    deform::detail::store_quaternion(deform::detail::matrix_to_quaternion(Rb[i].template cast<double>()), &q[4 * i]);
   }
   check_bar<Scalar, 3>(M, Rw, "warm from 0.05 rad");
   check_bar<Scalar, 3>(M, Rr, "warm from a random rotation");
   deform::closest_rotations_warm<Scalar, 3>(M.data(), Rb.data(), M.size());
   check_bar<Scalar, 3>(M, Rb, "batch warm");
+  Mats<Scalar, 3> Rq(M.size());
+  deform::detail::closest_rotations_warm3_quat<Scalar>(M.data(), q.data(), Rq.data(), M.size());
+  check_bar<Scalar, 3>(M, Rq, "batch warm from float quaternions");
+  for (std::size_t i = 0; i < M.size(); ++i) {  // the state moved on to the results
+    const Eigen::Vector4d qi(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
+    CHECK((deform::detail::quaternion_matrix(qi) - Rq[i].template cast<double>()).cwiseAbs().maxCoeff() <= 1e-6);
+  }
   // approximate methods: always a proper rotation, finite time
   for (RotationMethod method : kApprox) {
     for (const Mat& m : M) {

@@ -242,8 +242,9 @@ class ArapSolver {
     std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
     for (int i = 0; i < op.n; ++i)
       for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
-    std::vector<Mat, Eigen::aligned_allocator<Mat>> M(static_cast<std::size_t>(op.n_cells)), R(M.size(), Mat::Identity());
-    return evaluate(x.data(), M.data(), R.data(), nullptr, nullptr);
+    detail::WarmRotations<Scalar, Dim> warm;
+    warm.reset(static_cast<std::size_t>(op.n_cells));
+    return evaluate(x.data(), warm, nullptr, nullptr);
   }
 
   /// Numeric factorizations done by the current factor (a test hook).
@@ -333,7 +334,7 @@ class ArapSolver {
     std::vector<double> B, X;            // n by Dim, row-major
     std::vector<int> bfix_rows;          // rows where bfix (fixed positions, -L_fixed x_fixed) is nonzero, ascending
     std::vector<double> bfix_vals;       // bfix_rows by Dim
-    std::vector<Mat, Eigen::aligned_allocator<Mat>> M, R;
+    detail::WarmRotations<Scalar, Dim> warm;  // the last local step's rotations
     detail::Anderson<Scalar> aa;
     detail::Lbfgs<Scalar> lbfgs;
     Workspace ws;
@@ -664,8 +665,7 @@ class ArapSolver {
       m.g.assign(nd, Scalar(0));
       m.B.assign(nd, 0.0);
       m.X.assign(std::is_same_v<Scalar, double> ? 0 : nd, 0.0);  // float only: the double solution
-      m.M.assign(static_cast<std::size_t>(m.op.n_cells), Mat::Zero());
-      m.R.assign(m.M.size(), Mat::Identity());
+      m.warm.reset(static_cast<std::size_t>(m.op.n_cells));
       if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
       if (o.acceleration == ArapAcceleration::Lbfgs) m.lbfgs.init(static_cast<Eigen::Index>(nd), o.lbfgs_memory, threads);
       if (nv != 3) return;
@@ -721,7 +721,7 @@ class ArapSolver {
     return Status(StatusCode::Ok, note);
   }
 
-  /// Local step at x (covariances into M, rotations into R); with B, also
+  /// Local step at x (rotations fitted warm from warm_state where enabled; it moves on to them); with B, also
   /// the right-hand side b(R) + bfix into B (n by Dim, row-major), using
   /// ws's per-thread buffers, and with grad too, the energy's gradient
   /// 2 (L x - b(R)) on the free rows, 0 on the fixed ones (n by Dim,
@@ -729,15 +729,15 @@ class ArapSolver {
   /// (double only), so that (L x)_i = B_i - bfix_i on the free rows and the
   /// quadratic term needs L only on the fixed rows. Returns the energy at x
   /// with rotations R.
-  double evaluate(const Scalar* x, Mat* M, Mat* R, double* B, Workspace* ws, double* grad = nullptr,
+  double evaluate(const Scalar* x, detail::WarmRotations<Scalar, Dim>& warm_state, double* B, Workspace* ws, double* grad = nullptr,
                   bool solved = false) const {
     const Model& m = model_;
     const auto& op = m.op;
     const RotationMethod method = m.opts.rotation_method;
     const bool warm = m.opts.warm_start_rotations && method == RotationMethod::Fast;
-    auto fit = [&](const Mat* Mk, Mat* Rk, std::size_t count) {
+    auto fit = [&](const Mat* Mk, Mat* Rk, std::size_t first, std::size_t count) {
       if (warm)
-        closest_rotations_warm<Scalar, Dim>(Mk, Rk, count);
+        warm_state.fit(Mk, Rk, first, count);
       else
         closest_rotations<Scalar, Dim>(Mk, Rk, count, method);
     };
@@ -749,10 +749,13 @@ class ArapSolver {
     auto start_rows = [&](int i0, int i1) {
       double q = 0;
       if (!B) return q;
-      for (std::size_t id = std::size_t(i0) * Dim; id < std::size_t(i1) * Dim; ++id) {
-        if (solved && free[id / Dim]) q += static_cast<double>(x[id]) * B[id];
-        B[id] = 0;
-      }
+      if (solved)
+        for (int i = i0; i < i1; ++i) {  // row by row, branch-free: it vectorizes
+          double xb = 0;
+          for (int d = 0; d < Dim; ++d) xb += static_cast<double>(x[i * Dim + d]) * B[std::size_t(i) * Dim + d];
+          q += free[i] ? xb : 0.0;
+        }
+      std::fill(B + std::size_t(i0) * Dim, B + std::size_t(i1) * Dim, 0.0);
       return q;
     };
     // Rows [i0, i1) after it (B holds b(R) there): the gradient, then bfix
@@ -800,7 +803,7 @@ class ArapSolver {
         if (B) {
 #pragma omp barrier
         }
-        e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), M, R, fit,
+        e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), fit,
                                                   free, out, rows, grad);
         if (B) {
           ws->rows[t] = out.written;
@@ -824,7 +827,7 @@ class ArapSolver {
     e = start_rows(0, op.n);
     detail::RhsTarget out;
     out.B = B;
-    e += detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, M, R, fit, free, out, rows, grad);
+    e += detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, fit, free, out, rows, grad);
     e += finish_rows(0, op.n);
     return e + op.rest_energy;
   }
@@ -834,7 +837,7 @@ class ArapSolver {
   double local_step(const Scalar* at, double* grad = nullptr, bool solved = false) {
     Model& m = model_;
     if (!grad && m.opts.acceleration == ArapAcceleration::Lbfgs) grad = m.lbfgs.gradient();
-    return evaluate(at, m.M.data(), m.R.data(), m.B.data(), &m.ws, grad, solved);
+    return evaluate(at, m.warm, m.B.data(), &m.ws, grad, solved);
   }
 
   /// One L-BFGS iteration after the global step from x (g = G(x); B and the
@@ -933,7 +936,7 @@ class ArapSolver {
     if (lbfgs) m.lbfgs.reset();
     // Warm starts begin from the identity so that a solve's result depends
     // on its inputs only, not on earlier solves.
-    std::fill(m.R.begin(), m.R.end(), Mat::Identity());
+    m.warm.reset(static_cast<std::size_t>(op.n_cells));
     res.energy_history.clear();
     res.energy_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
     res.time_history.clear();

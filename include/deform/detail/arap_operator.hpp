@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "deform/detail/cotangent_laplacian.hpp"
+#include "deform/procrustes.hpp"
 
 namespace deform::detail {
 
@@ -195,6 +196,37 @@ double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar
   return Eigen::Map<const Vec>(U + i * Dim).template cast<double>().dot(Lu);
 }
 
+/// Each cell's last rotation, where its next warm-started fit begins (Dim 3:
+/// a unit quaternion in single precision, 16 bytes read and written an
+/// iteration instead of a 72-byte matrix; see closest_rotations_warm3_quat.
+/// Dim 2: the rotation).
+template <class Scalar, int Dim>
+struct WarmRotations {
+  using Mat = Eigen::Matrix<Scalar, Dim, Dim>;
+  std::vector<float> q;                               // Dim 3: cells by 4 (w, x, y, z)
+  std::vector<Mat, Eigen::aligned_allocator<Mat>> R;  // Dim 2: cells
+
+  /// All identities (allocates only when the count changes).
+  void reset(std::size_t cells) {
+    if constexpr (Dim == 3) {
+      q.resize(4 * cells);
+      for (std::size_t k = 0; k < cells; ++k) q[4 * k] = 1, q[4 * k + 1] = q[4 * k + 2] = q[4 * k + 3] = 0;
+    } else {
+      R.assign(cells, Mat::Identity());
+    }
+  }
+  /// Rotations of cells [first, first + count) from their covariances M
+  /// into out, warm-started (certified, see closest_rotations_warm); the
+  /// state moves on to them.
+  void fit(const Mat* M, Mat* out, std::size_t first, std::size_t count) {
+    if constexpr (Dim == 3) {
+      closest_rotations_warm3_quat<Scalar>(M, q.data() + 4 * first, out, count);
+    } else {
+      for (std::size_t k = 0; k < count; ++k) out[k] = R[first + k] = closest_rotation_warm<Scalar, Dim>(M[k], R[first + k]);
+    }
+  }
+};
+
 /// A range of rows [lo, hi] (empty: lo > hi).
 struct RowRange {
   int lo = std::numeric_limits<int>::max();
@@ -233,15 +265,19 @@ RowRange cell_rows(const ArapOperator<Scalar, Dim>& op, int k0, int k1) {
 /// out.B null: energy only. U: n by Dim, row-major. With `rows` (vertex
 /// cells only), u.(L U) of the cells' rows is added to the result, and LU,
 /// if given, receives L U there (n by Dim, row-major; the gradient's first
-/// term). fit(M, R, count) fits a run of rotations. Returns this range's
+/// term). fit(M, R, first, count) fits the rotations of cells [first,
+/// first + count), M and R holding those cells only. Returns this range's
 /// share of E - rest_energy less the quadratic term u.(L U) (unless `rows`),
 /// that is -2 sum_k <R_k, M_k> (= -2 u.b).
 template <class Scalar, int Dim, class Fit>
 double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
-                       Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R, Fit&& fit,
-                       const unsigned char* free, RhsTarget& out, bool rows, double* LU = nullptr) {
+                       Fit&& fit, const unsigned char* free, RhsTarget& out, bool rows, double* LU = nullptr) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   constexpr int kChunk = 16 * W;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
+  // The chunk's covariances and rotations: needed only until its right-hand
+  // side is added, so they never go out to memory (at 100k cells an array
+  // of either is 7 MB written and read back each iteration).
+  Eigen::Matrix<Scalar, Dim, Dim> M[kChunk], R[kChunk];
   double quadratic = 0, cross = 0;
   double* const B = out.B;
   RowRange written = out.written;
@@ -253,7 +289,7 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
   };
   // M of the block's cells (and, with rows_too, L U over the same entries),
   // lane by lane in local arrays the compiler keeps in vector registers.
-  auto covariances = [&](auto rows_too, int b, int lanes) {
+  auto covariances = [&](auto rows_too, int c0, int b, int lanes) {
     const int* anchor = &op.anchor[static_cast<std::size_t>(b) * W];
     Scalar ua[Dim][W];
     for (int a = 0; a < Dim; ++a)
@@ -277,7 +313,7 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
     }
     for (int l = 0; l < lanes; ++l) {
       const int k = b * W + l;
-      for (int e = 0; e < Dim * Dim; ++e) M[k](e) = m[e][l];
+      for (int e = 0; e < Dim * Dim; ++e) M[k - c0](e) = m[e][l];
       if constexpr (decltype(rows_too)::value) {
         for (int a = 0; a < Dim; ++a) {
           if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
@@ -288,10 +324,10 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
   };
   // b_i += R_k c_ki for the block's cells, the products across lanes; their
   // sum leaves the anchor's row.
-  auto scatter = [&](int b, int lanes) {
+  auto scatter = [&](int c0, int b, int lanes) {
     Scalar r[Dim * Dim][W] = {};
     for (int l = 0; l < lanes; ++l)
-      for (int e = 0; e < Dim * Dim; ++e) r[e][l] = R[b * W + l](e);
+      for (int e = 0; e < Dim * Dim; ++e) r[e][l] = R[b * W + l - c0](e);
     Scalar total[Dim][W] = {};
     for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
       const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
@@ -312,14 +348,14 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
     for (int b = c0 / W; b * W < c1; ++b) {
       const int lanes = std::min(W, c1 - b * W);
       if (with_rows)
-        covariances(std::true_type{}, b, lanes);
+        covariances(std::true_type{}, c0, b, lanes);
       else
-        covariances(std::false_type{}, b, lanes);
+        covariances(std::false_type{}, c0, b, lanes);
     }
-    fit(M + c0, R + c0, static_cast<std::size_t>(c1 - c0));
-    for (int k = c0; k < c1; ++k) cross += R[k].template cast<double>().cwiseProduct(M[k].template cast<double>()).sum();
+    fit(M, R, static_cast<std::size_t>(c0), static_cast<std::size_t>(c1 - c0));
+    for (int k = 0; k < c1 - c0; ++k) cross += R[k].template cast<double>().cwiseProduct(M[k].template cast<double>()).sum();
     if (!B) continue;
-    for (int b = c0 / W; b * W < c1; ++b) scatter(b, std::min(W, c1 - b * W));
+    for (int b = c0 / W; b * W < c1; ++b) scatter(c0, b, std::min(W, c1 - b * W));
   }
   out.written = written;
   return quadratic - 2.0 * cross;

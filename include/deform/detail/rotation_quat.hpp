@@ -282,9 +282,11 @@ DEFORM_ROTATION_INLINE auto qcp_kernel(const V (&m)[9], int max_iter, V step_tol
 /// fail too (comparisons with NaN are false; t > 0 is required).
 /// Returns the lane mask of certified results (other lanes: r is garbage).
 /// Prechecked: the caller has tested the safe range (warm_range_ok), so the
-/// kernel reads m_in, p_in directly (the scalar single call).
+/// kernel reads m_in, p_in directly (the scalar single call). q_local, if
+/// given, receives q (unnormalized, w = 1): R = P R(q_local).
 template <bool Prechecked = false, class V>
-DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol, V sub_tol, V (&r)[9]) {
+DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol, V sub_tol, V (&r)[9],
+                                        V* q_local = nullptr) {
   V m[9], p[9];
   auto safe = V(0.0) == V(0.0);
   if constexpr (Prechecked) {
@@ -367,6 +369,8 @@ DEFORM_ROTATION_INLINE auto warm_kernel(const V* m_in, const V* p_in, V orth_tol
                   (V(1e-8) * f2 < A22) & det_ok & (trA > V(0)) & (gapA > V(0)) &
                   (rr * trA <= sub_tol * vsqrt(f2) * gapA * (V(1) + xx));
   const V q[4] = {V(1), x1, x2, x3};
+  if (q_local)
+    for (int k = 0; k < 4; ++k) q_local[k] = q[k];
   V rq[9];
   quaternion_to_matrix(q, rq);
   for (int i = 0; i < 3; ++i)  // R = P R(q), column-major out

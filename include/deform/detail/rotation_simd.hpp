@@ -428,6 +428,11 @@ inline void closest_rotations_fast3(const Eigen::Matrix<Scalar, 3, 3>* M, Eigen:
   closest_rotations_fast3_scalar<Scalar>(M + i, R + i, n - i);
 }
 
+/// A quaternion (w, x, y, z) stored in single precision.
+inline void store_quaternion(const Eigen::Vector4d& q, float* out) {
+  for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(q(c));
+}
+
 #ifdef DEFORM_ROTATION_SIMD
 /// Inputs whose warm start failed, redone cold in SIMD groups of SimdD::width
 /// (one scalar cold call costs about as much as a whole group).
@@ -438,12 +443,15 @@ struct ColdQueue {
   std::size_t where[kCapacity];
   int count = 0;
   /// Fits the first SimdD::width queued inputs (padded with identities) and
-  /// writes them to R at their indices.
-  void flush_group(Eigen::Matrix<Scalar, 3, 3>* R) {
+  /// writes them to R at their indices, and their quaternions to q (4 per
+  /// index) if given.
+  void flush_group(Eigen::Matrix<Scalar, 3, 3>* R, float* q = nullptr) {
     const int k = count < SimdD::width ? count : SimdD::width;
     for (int l = k; l < SimdD::width; ++l) M[l].setIdentity();
     closest_rotations_fast3_group<SimdD, Scalar>(M, M);
     for (int l = 0; l < k; ++l) R[where[l]] = M[l];
+    if (q)
+      for (int l = 0; l < k; ++l) store_quaternion(matrix_to_quaternion(M[l].template cast<double>()), q + 4 * where[l]);
     for (int l = k; l < count; ++l) M[l - k] = M[l], where[l - k] = where[l];
     count -= k;
   }
@@ -466,6 +474,121 @@ inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   store_lanes(r, R[b].data());
 }
 #endif
+
+#ifdef DEFORM_ROTATION_SIMD
+// Quaternion I/O: W consecutive quaternions (4 floats each, w x y z) <->
+// 4 lane registers in double, q[c] lane l = quaternion l's entry c; by
+// in-register permutes (a scalar loop through the stack costs several times
+// more: its stores cannot forward to the wide loads).
+#if defined(__AVX512F__)
+inline void load_quaternions(const float* q, SimdD (&out)[4]) {
+  const __m512 a = _mm512_loadu_ps(q), b = _mm512_loadu_ps(q + 16);
+  for (int c = 0; c < 4; ++c) {
+    const __m512i from = _mm512_setr_epi32(c, c + 4, c + 8, c + 12, c + 16, c + 20, c + 24, c + 28, 0, 0, 0, 0, 0, 0, 0, 0);
+    const __m512 g = _mm512_permutex2var_ps(a, from, b);
+    const __m256 low = _mm256_castpd_ps(_mm512_maskz_extractf64x4_pd(kAllLanes, _mm512_castps_pd(g), 0));
+    out[c] = SimdD(_mm512_maskz_cvtps_pd(kAllLanes, low));
+  }
+}
+inline void store_quaternions(const SimdD (&in)[4], float* q) {
+  __m512 pair[2];  // entries 0 and 1, entries 2 and 3: 8 floats each
+  for (int h = 0; h < 2; ++h) {
+    const __m256 lo = _mm512_maskz_cvtpd_ps(kAllLanes, in[2 * h].v), hi = _mm512_maskz_cvtpd_ps(kAllLanes, in[2 * h + 1].v);
+    const __m512i halves = _mm512_setr_epi64(0, 1, 2, 3, 8, 9, 10, 11);
+    pair[h] = _mm512_castpd_ps(_mm512_permutex2var_pd(_mm512_castpd256_pd512(_mm256_castps_pd(lo)), halves,
+                                                      _mm512_castpd256_pd512(_mm256_castps_pd(hi))));
+  }
+  for (int h = 0; h < 2; ++h) {  // quaternions 0-3, 4-7
+    alignas(64) int from[16];
+    for (int j = 0; j < 16; ++j) {
+      const int l = 4 * h + j / 4, c = j % 4;
+      from[j] = (c / 2) * 16 + (c % 2) * 8 + l;
+    }
+    _mm512_storeu_ps(q + 16 * h, _mm512_permutex2var_ps(pair[0], _mm512_load_si512(from), pair[1]));
+  }
+}
+#else
+inline void load_quaternions(const float* q, SimdD (&out)[4]) {
+  __m128 r0 = _mm_loadu_ps(q), r1 = _mm_loadu_ps(q + 4), r2 = _mm_loadu_ps(q + 8), r3 = _mm_loadu_ps(q + 12);
+  _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+  out[0] = SimdD(_mm256_cvtps_pd(r0)), out[1] = SimdD(_mm256_cvtps_pd(r1));
+  out[2] = SimdD(_mm256_cvtps_pd(r2)), out[3] = SimdD(_mm256_cvtps_pd(r3));
+}
+inline void store_quaternions(const SimdD (&in)[4], float* q) {
+  __m128 r0 = _mm256_cvtpd_ps(in[0].v), r1 = _mm256_cvtpd_ps(in[1].v), r2 = _mm256_cvtpd_ps(in[2].v),
+         r3 = _mm256_cvtpd_ps(in[3].v);
+  _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+  _mm_storeu_ps(q, r0), _mm_storeu_ps(q + 4, r1), _mm_storeu_ps(q + 8, r2), _mm_storeu_ps(q + 12, r3);
+}
+#endif
+inline void load_quaternions(const float* q, SimdD2 (&out)[4]) {
+  SimdD lo[4], hi[4];
+  load_quaternions(q, lo);
+  load_quaternions(q + 4 * SimdD::width, hi);
+  for (int c = 0; c < 4; ++c) out[c] = SimdD2(lo[c], hi[c]);
+}
+inline void store_quaternions(const SimdD2 (&in)[4], float* q) {
+  SimdD lo[4], hi[4];
+  for (int c = 0; c < 4; ++c) lo[c] = in[c].a, hi[c] = in[c].b;
+  store_quaternions(lo, q);
+  store_quaternions(hi, q + 4 * SimdD::width);
+}
+
+/// As closest_rotations_warm3_group, with R_prev given by quaternions q
+/// (4 floats per matrix at q + 4 b), overwritten with those of the results;
+/// the results go to R.
+template <class V, class Scalar>
+inline void closest_rotations_warm3_quat_group(const Eigen::Matrix<Scalar, 3, 3>* M, float* q,
+                                               Eigen::Matrix<Scalar, 3, 3>* R, std::size_t b, ColdQueue<Scalar>& cold) {
+  V m[9], p[9], r[9], qp[4], ql[4], rm[9];
+  load_lanes(M[b].data(), m);
+  load_quaternions(q + 4 * b, qp);
+  quaternion_to_matrix(qp, rm);  // row-major; exactly orthonormal to rounding, whatever |qp|
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) p[i + 3 * j] = rm[3 * i + j];
+  const unsigned ok = lane_bits(warm_kernel<false, V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r, ql));
+  // R = R(qp) R(ql): the Hamilton product qp ql, normalized
+  V qn[4];
+  qn[0] = qp[0] * ql[0] - qp[1] * ql[1] - qp[2] * ql[2] - qp[3] * ql[3];
+  qn[1] = qp[0] * ql[1] + qp[1] * ql[0] + qp[2] * ql[3] - qp[3] * ql[2];
+  qn[2] = qp[0] * ql[2] - qp[1] * ql[3] + qp[2] * ql[0] + qp[3] * ql[1];
+  qn[3] = qp[0] * ql[3] + qp[1] * ql[2] - qp[2] * ql[1] + qp[3] * ql[0];
+  const V n2 = qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3];
+  const V inv = V(1) / vsqrt(select(n2 > V(1e-300), n2, V(1)));  // failed lanes: any finite value
+  for (int c = 0; c < 4; ++c) qn[c] = qn[c] * inv;
+  store_quaternions(qn, q + 4 * b);
+  for_failed_lanes(ok, m, [&](int l, const Mat3d& Ml) {
+    cold.M[cold.count] = Ml.template cast<Scalar>();
+    cold.where[cold.count++] = b + static_cast<std::size_t>(l);
+  });
+  store_lanes(r, R[b].data());
+}
+#endif
+
+/// Batch warm start 3D with the previous rotations kept as unit quaternions
+/// in single precision (q: 4 floats per matrix, w x y z), overwritten with
+/// the results': a fifth of the bytes of a Scalar matrix per state. The
+/// start P = R(q) is orthonormal to double rounding whatever q's own
+/// rounding, so the certificate (which needs P orthonormal) and thus the
+/// results' accuracy are as with closest_rotations_warm3.
+template <class Scalar>
+inline void closest_rotations_warm3_quat(const Eigen::Matrix<Scalar, 3, 3>* M, float* q,
+                                         Eigen::Matrix<Scalar, 3, 3>* R, std::size_t n) {
+  std::size_t i = 0;
+#ifdef DEFORM_ROTATION_SIMD
+  ColdQueue<Scalar> cold;
+  i = for_lane_groups(n, [&](auto lanes, std::size_t b) {
+    closest_rotations_warm3_quat_group<decltype(lanes), Scalar>(M, q, R, b, cold);
+    while (cold.count >= SimdD::width) cold.flush_group(R, q);
+  });
+  while (cold.count > 0) cold.flush_group(R, q);
+#endif
+  for (; i < n; ++i) {
+    const Eigen::Vector4d qi(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
+    R[i] = rotation_warm_or_cold3<Scalar>(M[i], quaternion_matrix(qi).template cast<Scalar>());
+    store_quaternion(matrix_to_quaternion(R[i].template cast<double>()), q + 4 * i);
+  }
+}
 
 /// Batch warm start 3D: SIMD groups where compiled for them (the failed
 /// lanes cold, in groups too), scalar tail.
