@@ -87,24 +87,26 @@ void build_arap_laplacian(CellModel model, const int* S, std::size_t ns, int nv,
   }
 }
 
-/// Copies cells given by CSR (cell_ptr, cell_vtx, coef: Dim per entry) and
-/// their anchors into op's blocks of kLanes (see ArapOperator), leaving out
-/// the entries of each cell's anchor.
+/// Lays out the cells given by CSR (cell k: entries cell_ptr[k] ..
+/// cell_ptr[k + 1] of cell_vtx) and their anchors in op's blocks of kLanes
+/// (see ArapOperator), leaving out each cell's anchor entry: lane_vtx,
+/// lane_L, and lane_coef zeroed for the caller to fill. Returns, per cell,
+/// the CSR index of its anchor entry (see lane_entry).
 template <class Scalar, int Dim>
-void lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cell_vtx, const std::vector<double>& coef,
-                   const std::vector<int>& anchor, ArapOperator<Scalar, Dim>& op) {
+std::vector<int> lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cell_vtx,
+                               const std::vector<int>& anchor, ArapOperator<Scalar, Dim>& op) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   op.n_blocks = (op.n_cells + W - 1) / W;
   op.anchor.assign(static_cast<std::size_t>(op.n_blocks) * W, 0);
   std::copy(anchor.begin(), anchor.end(), op.anchor.begin());
-  auto stored = [&](int s, int k) { return cell_vtx[s] != anchor[k]; };
+  std::vector<int> anchor_entry(static_cast<std::size_t>(op.n_cells));
   op.block_ptr.assign(static_cast<std::size_t>(op.n_blocks) + 1, 0);
   for (int b = 0; b < op.n_blocks; ++b) {
     int longest = 0;
     for (int k = b * W; k < std::min(op.n_cells, (b + 1) * W); ++k) {
-      int count = 0;
-      for (int s = cell_ptr[k]; s < cell_ptr[k + 1]; ++s) count += stored(s, k);
-      longest = std::max(longest, count);
+      anchor_entry[k] = static_cast<int>(std::find(cell_vtx.begin() + cell_ptr[k], cell_vtx.begin() + cell_ptr[k + 1], anchor[k]) -
+                                         cell_vtx.begin());
+      longest = std::max(longest, cell_ptr[k + 1] - cell_ptr[k] - (anchor_entry[k] < cell_ptr[k + 1] ? 1 : 0));
     }
     op.block_ptr[b + 1] = op.block_ptr[b] + longest;
   }
@@ -116,16 +118,25 @@ void lay_out_cells(const std::vector<int>& cell_ptr, const std::vector<int>& cel
     const int b = k / W, l = k % W;
     int j = 0;
     for (int s = cell_ptr[k]; s < cell_ptr[k + 1]; ++s) {
-      if (!stored(s, k)) continue;
+      if (s == anchor_entry[k]) continue;
       const std::size_t slot = static_cast<std::size_t>(op.block_ptr[b] + j++);
       op.lane_vtx[slot * W + l] = cell_vtx[s];
-      for (int d = 0; d < Dim; ++d)
-        op.lane_coef[(slot * Dim + d) * W + l] = static_cast<Scalar>(coef[static_cast<std::size_t>(s) * Dim + d]);
       if (op.cells_are_rows) op.lane_L[slot * W + l] = op.L_val[s];
     }
     for (; j < op.block_ptr[b + 1] - op.block_ptr[b]; ++j)  // padding: the anchor, so that no other row is touched
       op.lane_vtx[static_cast<std::size_t>(op.block_ptr[b] + j) * W + l] = anchor[k];
   }
+  return anchor_entry;
+}
+
+/// Where CSR entry s of cell k (not its anchor entry) sits in lane_coef:
+/// component d is at the result + d * kLanes.
+template <class Scalar, int Dim>
+std::size_t lane_entry(const ArapOperator<Scalar, Dim>& op, const std::vector<int>& cell_ptr,
+                       const std::vector<int>& anchor_entry, int k, int s) {
+  constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
+  const int j = s - cell_ptr[k] - (s > anchor_entry[k] ? 1 : 0);
+  return static_cast<std::size_t>(op.block_ptr[k / W] + j) * Dim * W + static_cast<std::size_t>(k % W);
 }
 
 /// Second half, after build_arap_laplacian: the cells and their
@@ -134,12 +145,13 @@ template <class Scalar, int Dim>
 void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, const double* w, const double* V,
                       ArapOperator<Scalar, Dim>& op) {
   using Vec = Eigen::Matrix<double, Dim, 1>;
+  constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   const int ne = simplex_edge_count(nv);
   const int n = op.n;
   const bool vertex_cells = model != CellModel::Elements;
   op.n_cells = vertex_cells ? n : static_cast<int>(ns);
   op.cells_are_rows = vertex_cells;
-  // The cells by CSR first (cell k: entries cell_ptr[k] .. cell_ptr[k + 1]).
+  // The cells by CSR (cell k: entries cell_ptr[k] .. cell_ptr[k + 1]).
   // Vertex cells: cell k touches only k's one ring, so L's pattern is the operator's.
   std::vector<int> element_ptr, element_vtx, anchor(static_cast<std::size_t>(op.n_cells));
   if (!vertex_cells) {
@@ -152,8 +164,20 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
   }
   const std::vector<int>& cell_ptr = vertex_cells ? op.L.ptr : element_ptr;
   const std::vector<int>& cell_vtx = vertex_cells ? op.L.idx : element_vtx;
-  std::vector<double> coef(cell_vtx.size() * Dim, 0.0);  // accumulated in double, stored in Scalar
-  auto add = [&](int slot, const Vec& x) { Eigen::Map<Vec>(&coef[static_cast<std::size_t>(slot) * Dim]) += x; };
+  const std::vector<int> anchor_entry = lay_out_cells(cell_ptr, cell_vtx, anchor, op);
+  // Coefficients accumulated in double: in place, or for float Scalar in a
+  // double copy of lane_coef rounded once at the end.
+  std::vector<double> wide(std::is_same_v<Scalar, double> ? 0 : op.lane_coef.size(), 0.0);
+  double* coef = nullptr;
+  if constexpr (std::is_same_v<Scalar, double>)
+    coef = op.lane_coef.data();
+  else
+    coef = wide.data();
+  auto add = [&](int k, int s, const Vec& x) {  // entry s of cell k; the anchor's is implied
+    if (s == anchor_entry[k]) return;
+    double* c = coef + lane_entry(op, cell_ptr, anchor_entry, k, s);
+    for (int d = 0; d < Dim; ++d) c[d * W] += x(d);
+  };
   int slot[16];
   for (std::size_t s = 0; s < ns; ++s) {
     const int* c = S + s * nv;
@@ -164,16 +188,18 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
       const int a = simplex_edge(nv, e)[0], b = simplex_edge(nv, e)[1];
       const Vec d = we * (Eigen::Map<const Vec>(V + c[a] * Dim) - Eigen::Map<const Vec>(V + c[b] * Dim));
       if (model == CellModel::Elements) {
-        add(static_cast<int>(s) * nv + a, d), add(static_cast<int>(s) * nv + b, -d);
+        const int k = static_cast<int>(s);
+        add(k, k * nv + a, d), add(k, k * nv + b, -d);
       } else if (model == CellModel::Spokes) {
-        add(slot[a * nv + a], d), add(slot[a * nv + b], -d);  // cell i: term (i, j)
-        add(slot[b * nv + b], -d), add(slot[b * nv + a], d);  // cell j: term (j, i), e = -d
+        add(c[a], slot[a * nv + a], d), add(c[a], slot[a * nv + b], -d);  // cell i: term (i, j)
+        add(c[b], slot[b * nv + b], -d), add(c[b], slot[b * nv + a], d);  // cell j: term (j, i), e = -d
       } else {
-        for (int k = 0; k < nv; ++k) add(slot[k * nv + a], d), add(slot[k * nv + b], -d);
+        for (int k = 0; k < nv; ++k) add(c[k], slot[k * nv + a], d), add(c[k], slot[k * nv + b], -d);
       }
     }
   }
-  lay_out_cells(cell_ptr, cell_vtx, coef, anchor, op);
+  if constexpr (!std::is_same_v<Scalar, double>)
+    for (std::size_t t = 0; t < wide.size(); ++t) op.lane_coef[t] = static_cast<Scalar>(wide[t]);
 
   op.rest_energy = 0;
   for (int i = 0; i < n; ++i) {
