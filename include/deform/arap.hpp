@@ -721,16 +721,17 @@ class ArapSolver {
     return Status(StatusCode::Ok, note);
   }
 
-  /// Local step at x (rotations fitted warm from warm_state where enabled; it moves on to them); with B, also
-  /// the right-hand side b(R) + bfix into B (n by Dim, row-major), using
+  /// Local step at x (rotations warm-started from warm_state where enabled,
+  /// which then moves on to them); with B, also the right-hand side
+  /// b(R) + bfix into B (n by Dim, row-major), using
   /// ws's per-thread buffers, and with grad too, the energy's gradient
   /// 2 (L x - b(R)) on the free rows, 0 on the fixed ones (n by Dim,
   /// row-major). solved: x is the global step's solution for the B passed in
   /// (double only), so that (L x)_i = B_i - bfix_i on the free rows and the
   /// quadratic term needs L only on the fixed rows. Returns the energy at x
   /// with rotations R.
-  double evaluate(const Scalar* x, detail::WarmRotations<Scalar, Dim>& warm_state, double* B, Workspace* ws, double* grad = nullptr,
-                  bool solved = false) const {
+  double evaluate(const Scalar* x, detail::WarmRotations<Scalar, Dim>& warm_state, double* B, Workspace* ws,
+                  double* grad = nullptr, bool solved = false) const {
     const Model& m = model_;
     const auto& op = m.op;
     const RotationMethod method = m.opts.rotation_method;
