@@ -455,6 +455,15 @@ struct ColdQueue {
     for (int l = k; l < count; ++l) M[l - k] = M[l], where[l - k] = where[l];
     count -= k;
   }
+  /// Queues the lanes of a group at index b that are not in `ok` (their
+  /// inputs `in`, column-major lanes).
+  template <class V>
+  void push_failed(unsigned ok, const V (&in)[9], std::size_t b) {
+    for_failed_lanes(ok, in, [&](int l, const Mat3d& Ml) {
+      M[count] = Ml.template cast<Scalar>();
+      where[count++] = b + static_cast<std::size_t>(l);
+    });
+  }
 };
 
 /// One warm-start lane group at M + b, R + b: R holds R_prev on entry (R
@@ -467,10 +476,7 @@ inline void closest_rotations_warm3_group(const Eigen::Matrix<Scalar, 3, 3>* M, 
   load_lanes(M[b].data(), m);
   load_lanes(R[b].data(), p);
   const unsigned ok = lane_bits(warm_kernel<false, V>(m, p, V(warm_orth_tol<Scalar>()), V(kWarmSubTol), r));
-  for_failed_lanes(ok, m, [&](int l, const Mat3d& Ml) {
-    cold.M[cold.count] = Ml.template cast<Scalar>();
-    cold.where[cold.count++] = b + static_cast<std::size_t>(l);
-  });
+  cold.push_failed(ok, m, b);
   store_lanes(r, R[b].data());
 }
 #endif
@@ -557,10 +563,7 @@ inline void closest_rotations_warm3_quat_group(const Eigen::Matrix<Scalar, 3, 3>
   const V inv = V(1) / vsqrt(select(n2 > V(1e-300), n2, V(1)));  // failed lanes: any finite value
   for (int c = 0; c < 4; ++c) qn[c] = qn[c] * inv;
   store_quaternions(qn, q + 4 * b);
-  for_failed_lanes(ok, m, [&](int l, const Mat3d& Ml) {
-    cold.M[cold.count] = Ml.template cast<Scalar>();
-    cold.where[cold.count++] = b + static_cast<std::size_t>(l);
-  });
+  cold.push_failed(ok, m, b);
   store_lanes(r, R[b].data());
 }
 #endif
