@@ -107,11 +107,15 @@ TEST_CASE("ARAP: a rigid motion of the handles moves the mesh rigidly, every ene
     const auto r = solver.solve(P, U);
     REQUIRE(r.status.ok());
     CHECK(std::abs(solver.energy(W)) < 1e-9);
-    // Per-triangle rotations of a surface admit isometric bends at zero
-    // energy, so Elements is only checked where it is well posed (2D, tets:
-    // arap/elements_test.cpp).
-    if (energy == ArapEnergy::Elements) continue;
     INFO("energy " << static_cast<int>(energy) << " iterations " << r.iterations);
+    CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+    // Per-triangle rotations of a surface admit isometric bends at zero
+    // energy, so for Elements only the energy must vanish; the shape is
+    // checked where it is well posed (2D, tets: arap/variants_test.cpp).
+    if (energy == ArapEnergy::Elements) {
+      CHECK(r.energy < 1e-9);
+      continue;
+    }
     CHECK((U - W).cwiseAbs().maxCoeff() < 1e-6);
     CHECK(r.energy < 1e-9);
   }

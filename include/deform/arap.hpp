@@ -113,8 +113,10 @@ struct ArapOptions {
   /// Components without a handle; default Error.
   UnhandledComponents unhandled_components = UnhandledComponents::Error;
   /// Region of interest: vertex indices that may move; empty (default) = all.
-  /// Vertices outside stay at their rest positions V; only simplices that
-  /// affect the ROI are kept, so the factor is of the ROI's size.
+  /// Vertices outside stay where solve()'s U has them (those next to the ROI
+  /// are its fixed boundary), so that regions can be edited one after
+  /// another; only simplices that affect the ROI are kept, so the factor is
+  /// of the ROI's size.
   std::vector<int> roi;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;
@@ -180,6 +182,10 @@ class ArapSolver {
   template <class DerivedV, class DerivedF>
   ArapSolver& compute(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
                       const std::vector<int>& handles, const ArapOptions& options = {}) {
+    if (const Status bad = validate(options); !bad.ok()) {
+      info_ = bad;
+      return *this;
+    }
     if (ready_ && same_problem(V, F, options)) {  // only the handles or solve-time options differ
       info_ = detail::guarded([&] { return change_handles(handles, &options); });
       return *this;
@@ -218,9 +224,10 @@ class ArapSolver {
 
   /// handle_positions: #handles by Dim targets (in the order of `handles`).
   /// U: #V by Dim; the initial guess on entry (rows of free vertices), the
-  /// result on exit. Rows of vertices outside the problem (outside the ROI,
-  /// unreferenced, or of a component kept in place) are not touched. On
-  /// failure U is untouched. Reuses the factorization.
+  /// result on exit. Only the rows of free vertices and handles are
+  /// written: rows outside the ROI (its boundary is read from U), of
+  /// unreferenced vertices or of a component kept in place are not touched.
+  /// On failure U is untouched. Reuses the factorization.
   template <class DerivedP, class DerivedU>
   ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>& U) {
     ArapResult result;
@@ -237,14 +244,19 @@ class ArapSolver {
   /// problem. NaN if the solver is not ready or U has the wrong shape.
   template <class DerivedU>
   double energy(const Eigen::MatrixBase<DerivedU>& U) const {
-    if (!ready_ || U.rows() != model_.n_input || U.cols() != Dim) return std::numeric_limits<double>::quiet_NaN();
-    const auto& op = model_.op;
-    std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
-    for (int i = 0; i < op.n; ++i)
-      for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
-    detail::WarmRotations<Scalar, Dim> warm;
-    warm.reset(static_cast<std::size_t>(op.n_cells));
-    return evaluate(x.data(), warm, nullptr, nullptr);
+    double e = std::numeric_limits<double>::quiet_NaN();
+    if (!ready_ || U.rows() != model_.n_input || U.cols() != Dim) return e;
+    detail::guarded([&] {  // out of memory: NaN
+      const auto& op = model_.op;
+      std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
+      for (int i = 0; i < op.n; ++i)
+        for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
+      detail::WarmRotations<Scalar, Dim> warm;
+      warm.reset(static_cast<std::size_t>(op.n_cells));
+      e = evaluate(x.data(), warm, nullptr, nullptr);
+      return Status::Ok();
+    });
+    return e;
   }
 
   /// Numeric factorizations done by the current factor (a test hook).
@@ -275,7 +287,7 @@ class ArapSolver {
   /// on the last right-hand side, the floor of an iteration's cost.
   Status repeat_global_step() {
     if (!ready_ || model_.op.n == 0) return Status::not_initialized("ARAP: nothing to solve");
-    return global_step();
+    return detail::guarded([&] { return global_step(); });
   }
 
  private:
@@ -339,6 +351,23 @@ class ArapSolver {
     detail::Lbfgs<Scalar> lbfgs;
     Workspace ws;
   };
+
+  /// Fields of o outside their documented ranges, by name.
+  static Status validate(const ArapOptions& o) {
+    using std::to_string;
+    if (o.max_iterations < 0) return Status::invalid_input("ARAP: max_iterations must be >= 0, got " + to_string(o.max_iterations));
+    if (!(o.tolerance >= 0)) return Status::invalid_input("ARAP: tolerance must be >= 0 (0 runs all iterations)");
+    if (o.anderson_window < 1 || o.anderson_window > detail::Anderson<Scalar>::kMaxWindow)
+      return Status::invalid_input("ARAP: anderson_window must be in 1.." + to_string(detail::Anderson<Scalar>::kMaxWindow) + ", got " +
+                                   to_string(o.anderson_window));
+    if (o.lbfgs_memory < 1 || o.lbfgs_memory > detail::Lbfgs<Scalar>::kMaxMemory)
+      return Status::invalid_input("ARAP: lbfgs_memory must be in 1.." + to_string(detail::Lbfgs<Scalar>::kMaxMemory) + ", got " +
+                                   to_string(o.lbfgs_memory));
+    if (o.threads < 0) return Status::invalid_input("ARAP: threads must be >= 0 (0: OpenMP's default), got " + to_string(o.threads));
+    if (!(o.degenerate_tolerance >= 0) || !std::isfinite(o.degenerate_tolerance))
+      return Status::invalid_input("ARAP: degenerate_tolerance must be finite and >= 0");
+    return Status::Ok();
+  }
 
   /// handle_of: per vertex, its index in handles or -1.
   static Status index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of) {
@@ -472,7 +501,7 @@ class ArapSolver {
     if (F.cols() != 3 && !(F.cols() == 4 && Dim == 3))
       return Status::invalid_input("ARAP: F must be #F by 3 (triangles) or, in 3D, #F by 4 (tets); got " + to_string(F.cols()) + " columns");
     if (nV >= std::numeric_limits<int>::max() / 16) return Status::invalid_input("ARAP: too many vertices");
-    if (o.max_iterations < 0 || !(o.tolerance >= 0)) return Status::invalid_input("ARAP: max_iterations and tolerance must be >= 0");
+    if (const Status bad = validate(o); !bad.ok()) return bad;
     const int n = static_cast<int>(nV), nv = static_cast<int>(F.cols()), ne = detail::simplex_edge_count(nv);
     const std::size_t ns = static_cast<std::size_t>(nF);
     for (int i = 0; i < n; ++i)
@@ -899,11 +928,12 @@ class ArapSolver {
           return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
     const auto& op = m.op;
     const int n = op.n;
-    // Initial guess: free rows from U, fixed rows at targets (handles) or rest.
+    // Initial guess from U; handles at their targets. The other fixed rows
+    // (the ROI's boundary) stay where U has them.
     for (int i = 0; i < n; ++i) {
       const int v = m.act2glob[i];
       for (int d = 0; d < Dim; ++d) {
-        const Scalar u = static_cast<Scalar>(m.free[i] ? static_cast<double>(U(v, d)) : m.rest[i * Dim + d]);
+        const Scalar u = static_cast<Scalar>(U(v, d));
         if (!std::isfinite(static_cast<double>(u)))
           return Status::invalid_input("ARAP: initial guess U(" + to_string(v) + ", " + to_string(d) + ") is not finite");
         m.x[i * Dim + d] = u;
@@ -1016,7 +1046,8 @@ class ArapSolver {
     if (m.opts.max_iterations == 0) res.converged = m.opts.tolerance == 0;
     // Commit.
     for (int i = 0; i < n; ++i)
-      for (int d = 0; d < Dim; ++d) U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(m.x[i * Dim + d]);
+      if (m.free[i])
+        for (int d = 0; d < Dim; ++d) U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(m.x[i * Dim + d]);
     for (Eigen::Index h = 0; h < nh; ++h)
       for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
     return Status::Ok();

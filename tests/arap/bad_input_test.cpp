@@ -31,6 +31,29 @@ Scene bar() {
 
 bool mentions(const deform::Status& s, const std::string& what) { return s.message().find(what) != std::string::npos; }
 
+/// A solve of the bar from rest with solver's current factor.
+struct BarSolve {
+  Eigen::MatrixXd U;
+  int iterations = 0;
+};
+
+BarSolve solve_bar(ArapSolver<double, 3>& solver, const Scene& s) {
+  BarSolve b;
+  b.U = s.V;
+  const auto r = solver.solve(s.P, b.U);
+  REQUIRE(r.status.ok());
+  b.iterations = r.iterations;
+  return b;
+}
+
+/// After failed computes: solver still solves as `before`, on its first factor.
+void check_still_solves(ArapSolver<double, 3>& solver, const Scene& s, const BarSolve& before) {
+  const BarSolve now = solve_bar(solver, s);
+  CHECK(now.iterations == before.iterations);
+  CHECK(now.U == before.U);
+  CHECK(solver.factorizations() == 1);
+}
+
 }  // namespace
 
 TEST_CASE("ARAP bad input: empty mesh") {
@@ -88,37 +111,107 @@ TEST_CASE("ARAP bad input: handle_positions and U of the wrong size, NaN targets
   CHECK(r.status.code() == StatusCode::InvalidInput);
   CHECK(mentions(r.status, "handle_positions(3, 1)"));
   CHECK(U == U0);
+  const Eigen::MatrixXd P2 = s.P.leftCols(2);
+  r = solver.solve(P2, U);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "by 2"));
+  CHECK(U == U0);
   Eigen::MatrixXd Ubad(s.V.rows() + 1, 3);
-  CHECK(solver.solve(s.P, Ubad).status.code() == StatusCode::InvalidInput);
+  Ubad.setZero();
+  const Eigen::MatrixXd Ubad0 = Ubad;
+  r = solver.solve(s.P, Ubad);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "U must be"));
+  CHECK(Ubad == Ubad0);
   Eigen::MatrixXd Unan = U0;
   const int free_vertex = 12;  // interior of the bar
   REQUIRE(std::find(s.h.begin(), s.h.end(), free_vertex) == s.h.end());
   Unan(free_vertex, 0) = std::nan("");
   const Eigen::MatrixXd Unan0 = Unan;
-  CHECK(solver.solve(s.P, Unan).status.code() == StatusCode::InvalidInput);
+  r = solver.solve(s.P, Unan);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "U(" + std::to_string(free_vertex) + ", 0)"));
   CHECK(Unan.cwiseEqual(Unan0).count() == Unan.size() - 1);  // NaN != NaN: all else equal
 }
 
-TEST_CASE("ARAP bad input: NaN in V") {
+TEST_CASE("ARAP bad input: NaN or infinity in V") {
   Scene s = bar();
-  s.V(7, 2) = std::numeric_limits<double>::infinity();
   ArapSolver<double, 3> solver;
+  s.V(7, 2) = std::numeric_limits<double>::infinity();
   CHECK(solver.compute(s.V, s.F, s.h).info().code() == StatusCode::InvalidInput);
   CHECK(mentions(solver.info(), "V(7, 2)"));
+  s.V(7, 2) = 0.5;
+  s.V(3, 0) = std::nan("");
+  CHECK(solver.compute(s.V, s.F, s.h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "V(3, 0)"));
+}
+
+TEST_CASE("ARAP bad input: options out of range are named, on every compute path") {
+  Scene s = bar();
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
+  const BarSolve before = solve_bar(solver, s);
+  struct Case {
+    const char* field;
+    void (*spoil)(ArapOptions&);
+  };
+  const Case cases[] = {
+      {"max_iterations", [](ArapOptions& o) { o.max_iterations = -1; }},
+      {"tolerance", [](ArapOptions& o) { o.tolerance = std::nan(""); }},
+      {"tolerance", [](ArapOptions& o) { o.tolerance = -1e-3; }},
+      {"anderson_window", [](ArapOptions& o) { o.anderson_window = 0; }},
+      {"anderson_window", [](ArapOptions& o) { o.anderson_window = 17; }},
+      {"lbfgs_memory", [](ArapOptions& o) { o.lbfgs_memory = 0; }},
+      {"threads", [](ArapOptions& o) { o.threads = -2; }},
+      {"degenerate_tolerance", [](ArapOptions& o) { o.degenerate_tolerance = std::nan(""); }},
+  };
+  for (const Case& c : cases) {
+    ArapOptions o;
+    c.spoil(o);
+    // Same mesh (the handle-change path) and a fresh solver (the full build).
+    CHECK(solver.compute(s.V, s.F, s.h, o).info().code() == StatusCode::InvalidInput);
+    CHECK(mentions(solver.info(), c.field));
+    ArapSolver<double, 3> fresh;
+    CHECK(fresh.compute(s.V, s.F, s.h, o).info().code() == StatusCode::InvalidInput);
+    CHECK(mentions(fresh.info(), c.field));
+  }
+  check_still_solves(solver, s, before);  // the first factor and its options are still in use
 }
 
 TEST_CASE("ARAP: a failed compute keeps the previous factorization usable") {
   Scene s = bar();
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
+  const BarSolve before = solve_bar(solver, s);
+  // Each failure in turn, then the first factor must solve as before.
+  auto still_usable = [&](const std::string& what) {
+    INFO("after: " << what);
+    CHECK(solver.info().code() == StatusCode::InvalidInput);
+    check_still_solves(solver, s, before);
+  };
   Eigen::MatrixXd V = s.V;
   V(0, 0) = std::nan("");
-  CHECK_FALSE(solver.compute(V, s.F, s.h).info().ok());
-  Eigen::MatrixXd U = s.V;
-  const auto r = solver.solve(s.P, U);
-  CHECK(r.status.ok());
-  CHECK(r.iterations > 0);
-  CHECK(solver.factorizations() == 1);
+  solver.compute(V, s.F, s.h);
+  CHECK(mentions(solver.info(), "V(0, 0)"));
+  still_usable("NaN in V");
+  solver.compute(Eigen::MatrixXd(0, 3), Eigen::MatrixXi(0, 3), {});
+  still_usable("an empty mesh");
+  Eigen::MatrixXi F = s.F;
+  F(2, 0) = static_cast<int>(s.V.rows()) + 7;
+  solver.compute(s.V, F, s.h);
+  still_usable("F out of range");
+  solver.compute(s.V, s.F, {});
+  CHECK(mentions(solver.info(), "has no handle"));
+  still_usable("no handles");
+  Eigen::MatrixXd V_extra(s.V.rows() + 1, 3);
+  V_extra << s.V, Eigen::RowVector3d(9, 9, 9);
+  solver.compute(V_extra, s.F, s.h);
+  CHECK(mentions(solver.info(), "vertex " + std::to_string(s.V.rows())));
+  still_usable("an unreferenced vertex");
+  std::vector<int> h = s.h;
+  h.push_back(h.front());
+  solver.compute(s.V, s.F, h);  // same mesh: the handle-change path
+  still_usable("a repeated handle");
 }
 
 TEST_CASE("ARAP: a component without handles is named, KeepInPlace leaves it") {
@@ -219,7 +312,7 @@ TEST_CASE("ARAP: the teapot (4 components, seams)") {
   REQUIRE(deform::read_obj(path, V, F).ok());
   Eigen::VectorXi comp;
   const int ncomp = deform::mesh::connected_components(F, V.rows(), comp);
-  REQUIRE(ncomp >= 2);
+  REQUIRE(ncomp == 4);
   // Handles: the lowest and highest vertex of component 0 only.
   std::vector<int> h;
   Eigen::Index lo = -1, hi = -1;
@@ -233,6 +326,7 @@ TEST_CASE("ARAP: the teapot (4 components, seams)") {
   P << V.row(lo), V.row(hi) + Eigen::RowVector3d(0.3, 0.2, 0);
   ArapSolver<double, 3> solver;
   CHECK(solver.compute(V, F, h).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "connected component 1 of 4"));
   CHECK(mentions(solver.info(), "has no handle"));
   ArapOptions o;
   o.unhandled_components = UnhandledComponents::KeepInPlace;

@@ -264,21 +264,89 @@ TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, sam
   Eigen::MatrixXd U = V;
   const auto r = local.solve(P, U);
   REQUIRE(r.status.ok());
+  CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
   for (int i = 0; i < V.rows(); ++i)
     if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) CHECK(U.row(i) == V.row(i));
-  // Reference: the whole mesh, every vertex outside the ROI a handle at rest.
+  // Reference: the whole mesh, every vertex outside the ROI a handle where
+  // U0 has it.
   std::vector<int> hall = h;
-  Eigen::MatrixXd Pall = P;
   for (int i = 0; i < V.rows(); ++i)
-    if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) {
-      hall.push_back(i);
-      Pall.conservativeResize(Pall.rows() + 1, 3);
-      Pall.bottomRows(1) = V.row(i);
-    }
+    if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) hall.push_back(i);
   o.roi.clear();
   ArapSolver<double, 3> whole;
   REQUIRE(whole.compute(V, F, hall, o).info().ok());
-  Eigen::MatrixXd Uw = V;
-  REQUIRE(whole.solve(Pall, Uw).status.ok());
-  CHECK((U - Uw).cwiseAbs().maxCoeff() < 1e-10);
+  auto whole_solve = [&](const Eigen::MatrixXd& U0) {
+    Eigen::MatrixXd Pall(static_cast<Eigen::Index>(hall.size()), 3);
+    Pall.topRows(P.rows()) = P;
+    for (std::size_t k = h.size(); k < hall.size(); ++k) Pall.row(static_cast<Eigen::Index>(k)) = U0.row(hall[k]);
+    Eigen::MatrixXd Uw = U0;
+    REQUIRE(whole.solve(Pall, Uw).status.ok());
+    return Uw;
+  };
+  CHECK((U - whole_solve(V)).cwiseAbs().maxCoeff() < 1e-10);
+
+  // An earlier edit moved the outside (a second region): the ROI's boundary
+  // is read from U, nothing outside is written, and the result is the
+  // whole-mesh solve with the outside fixed where U has it.
+  Eigen::MatrixXd U0 = V;
+  for (int i = 0; i < V.rows(); ++i)
+    if (V(i, 0) > 3 + 1e-9) U0.row(i) += Eigen::RowVector3d(0.05 * (V(i, 0) - 3), 0.1, -0.2 * (V(i, 0) - 3));
+  Eigen::MatrixXd Ue = U0;
+  const auto re = local.solve(P, Ue);
+  REQUIRE(re.status.ok());
+  CHECK(arap_test::max_increase(re.energy_history) <= 1e-12 * re.initial_energy);
+  for (int i = 0; i < V.rows(); ++i)
+    if (V(i, 0) < 1 - 1e-9 || V(i, 0) > 3 + 1e-9) CHECK(Ue.row(i) == U0.row(i));
+  CHECK((Ue - whole_solve(U0)).cwiseAbs().maxCoeff() < 1e-10);
+}
+
+TEST_CASE("ARAP: obtuse triangles (negative cotangents), with and without clamping") {
+  // Rows of obtuse isosceles triangles: apex angles near 157 degrees, so
+  // their cotangent weights are negative.
+  const int columns = 12, rows = 4;
+  Eigen::MatrixXd V((columns + 1) * (rows + 1), 3);
+  auto id = [&](int c, int r) { return r * (columns + 1) + c; };
+  for (int r = 0; r <= rows; ++r)
+    for (int c = 0; c <= columns; ++c) V.row(id(c, r)) << c + 0.5 * (r % 2), 0.1 * r, 0.0;
+  std::vector<Eigen::Vector3i> tris;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < columns; ++c) {
+      const int a = id(c, r), b = id(c + 1, r), p = id(c, r + 1), q = id(c + 1, r + 1);
+      if (r % 2 == 0) {
+        tris.emplace_back(a, b, p);
+        tris.emplace_back(b, q, p);
+      } else {
+        tris.emplace_back(a, q, p);
+        tris.emplace_back(a, b, q);
+      }
+    }
+  Eigen::MatrixXi F(static_cast<Eigen::Index>(tris.size()), 3);
+  for (std::size_t t = 0; t < tris.size(); ++t) F.row(static_cast<Eigen::Index>(t)) = tris[t].transpose();
+  const std::vector<int> h = arap_test::ends(V, 0.5 + 1e-9, columns - 1e-9);
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 0.5 + 1e-9, 0.3, 0.5, columns);
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Eigen::MatrixXd results[2];
+  for (const bool clamp : {false, true}) {
+    INFO("clamp_negative_weights " << clamp);
+    ArapOptions o;
+    o.clamp_negative_weights = clamp;
+    o.max_iterations = 300;
+    o.tolerance = 0;
+    ArapSolver<double, 3> solver;
+    Eigen::MatrixXd U;
+    const auto r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
+    CHECK(std::isfinite(r.energy));
+    CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+    results[clamp] = U;
+    // A rigid motion of the handles is still reproduced at zero energy.
+    const Eigen::MatrixXd W = V * Q.transpose();
+    Eigen::MatrixXd PW(static_cast<Eigen::Index>(h.size()), 3);
+    for (std::size_t k = 0; k < h.size(); ++k) PW.row(static_cast<Eigen::Index>(k)) = W.row(h[k]);
+    Eigen::MatrixXd UW = V;
+    REQUIRE(solver.solve(PW, UW).status.ok());
+    CHECK((UW - W).cwiseAbs().maxCoeff() < 1e-6);
+    CHECK(std::abs(solver.energy(W)) < 1e-9);
+  }
+  // Clamping changes the weights, so the bent shapes differ.
+  CHECK((results[0] - results[1]).cwiseAbs().maxCoeff() > 1e-4);
 }

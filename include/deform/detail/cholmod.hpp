@@ -91,6 +91,7 @@ class CholmodLLT {
     std::swap(mode_, other.mode_);
     std::swap(ordering_, other.ordering_);
     std::swap(numeric_ok_, other.numeric_ok_);
+    std::swap(unsplit_, other.unsplit_);
   }
 
   void set_mode(CholmodMode mode) noexcept { mode_ = mode; }
@@ -269,6 +270,16 @@ class CholmodLLT {
     if (!cholmod_solve2(CHOLMOD_A, factor_, &b, nullptr, &X_, nullptr, &Y_, &E_, &common_) ||
         common_.status < CHOLMOD_OK) {
       return failure("CHOLMOD solve failed");
+    }
+    // A simplicial solve allocates Y as max(4, k) by n but leaves it shaped
+    // for its last block of columns (3 of 4 here), so the next call's
+    // cholmod_ensure_dense would free and reallocate it: restore the shape
+    // (the allocation-counting test catches a CHOLMOD that differs).
+    const std::size_t rows = std::max<std::size_t>(4, static_cast<std::size_t>(k));
+    if (!factor_->is_super && Y_ && Y_->nzmax >= rows * static_cast<std::size_t>(n_)) {
+      Y_->nrow = rows;
+      Y_->ncol = static_cast<std::size_t>(n_);
+      Y_->d = rows;
     }
     return Status::Ok();
   }

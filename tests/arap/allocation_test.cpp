@@ -1,0 +1,141 @@
+// ARAP: an iteration allocates nothing. This executable replaces the global
+// operator new and CHOLMOD's allocator (SuiteSparse_config) with counting
+// ones, and counts between the progress hook's calls, on every iteration
+// after the first of a solve.
+#include <catch2/catch.hpp>
+
+#include <SuiteSparse_config.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "arap/arap_fixtures.hpp"
+
+namespace {
+
+std::atomic<bool> counting{false};
+std::atomic<long> allocations{0};
+
+void note_allocation() {
+  if (!counting.load(std::memory_order_relaxed)) return;
+  allocations.fetch_add(1, std::memory_order_relaxed);
+}
+
+void* counted_malloc(std::size_t n) {
+  note_allocation();
+  return std::malloc(n);
+}
+void* counted_calloc(std::size_t n, std::size_t size) {
+  note_allocation();
+  return std::calloc(n, size);
+}
+void* counted_realloc(void* p, std::size_t n) {
+  note_allocation();
+  return std::realloc(p, n);
+}
+
+/// CHOLMOD allocates through SuiteSparse_config: count there too while alive.
+struct CountCholmodAllocations {
+  decltype(SuiteSparse_config.malloc_func) m = SuiteSparse_config.malloc_func;
+  decltype(SuiteSparse_config.calloc_func) c = SuiteSparse_config.calloc_func;
+  decltype(SuiteSparse_config.realloc_func) r = SuiteSparse_config.realloc_func;
+  CountCholmodAllocations() {
+    SuiteSparse_config.malloc_func = counted_malloc;
+    SuiteSparse_config.calloc_func = counted_calloc;
+    SuiteSparse_config.realloc_func = counted_realloc;
+  }
+  ~CountCholmodAllocations() {
+    SuiteSparse_config.malloc_func = m;
+    SuiteSparse_config.calloc_func = c;
+    SuiteSparse_config.realloc_func = r;
+  }
+};
+
+}  // namespace
+
+void* operator new(std::size_t n) {
+  note_allocation();
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  note_allocation();
+  const std::size_t align = static_cast<std::size_t>(a);
+  if (void* p = std::aligned_alloc(align, (n + align - 1) / align * align)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace {
+
+/// Allocations during iterations 2.. of two solves in a row (the second
+/// from other targets), with o's acceleration and threading.
+template <class Scalar>
+long allocations_in_iterations(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
+                               const Eigen::MatrixXd& P, deform::ArapOptions o) {
+  o.max_iterations = 12;
+  o.tolerance = 0;
+  o.on_iteration = [](int iteration, double, double) {
+    if (iteration == 1) allocations.store(0), counting.store(true);
+    return true;
+  };
+  deform::ArapSolver<Scalar, 3> solver;
+  REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
+  long total = 0;
+  const CountCholmodAllocations cholmod_counter;
+  for (const double scale : {1.0, 0.7}) {
+    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> U = V.cast<Scalar>();
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> Ps = (scale * P).cast<Scalar>();
+    const deform::ArapResult r = solver.solve(Ps, U);
+    counting.store(false);
+    REQUIRE(r.status.ok());
+    REQUIRE(r.iterations == o.max_iterations);
+    total += allocations.load();
+  }
+  return total;
+}
+
+}  // namespace
+
+TEST_CASE("ARAP: iterations allocate nothing with every acceleration and threading in float and double") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  // Above 4096 vertices: the threaded local step and the split factor engage.
+  deform::mesh::make_grid(120, 40, 3.0, 1.0, V, F, {0.05, 0.1, 7});
+  const std::vector<int> h = arap_test::ends(V, 1e-9, 3.0 - 1e-9);
+  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 0.6, 0.9, 3.0);
+  for (const auto acceleration :
+       {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs})
+    for (const bool parallel : {false, true}) {
+      deform::ArapOptions o;
+      o.acceleration = acceleration;
+      o.parallel = parallel;
+      o.threads = parallel ? 2 : 1;
+      INFO("acceleration " << static_cast<int>(acceleration) << ", parallel " << parallel);
+      CHECK(allocations_in_iterations<double>(V, F, h, P, o) == 0);
+      CHECK(allocations_in_iterations<float>(V, F, h, P, o) == 0);
+    }
+}
+
+TEST_CASE("ARAP allocation counter: counts what it should") {
+  // The counter itself must see both kinds of allocation, or the test above proves nothing.
+  const CountCholmodAllocations cholmod_counter;
+  allocations.store(0);
+  counting.store(true);
+  std::vector<double>* v = new std::vector<double>(100);
+  void* p = SuiteSparse_malloc(10, sizeof(double));
+  counting.store(false);
+  delete v;
+  SuiteSparse_free(p);
+  CHECK(allocations.load() == 3);  // the vector object, its buffer, CHOLMOD's block
+}
