@@ -1,7 +1,8 @@
-// ARAP: an iteration allocates nothing. This executable replaces the global
-// operator new and CHOLMOD's allocator (SuiteSparse_config) with counting
-// ones, and counts between the progress hook's calls, on every iteration
-// after the first of a solve.
+// ARAP: an iteration allocates nothing. The counter sees every allocation:
+// without AddressSanitizer by replacing the global operator new and
+// CHOLMOD's allocator (SuiteSparse_config); under it (which owns operator
+// new and malloc) through its malloc hook. Counted between the progress
+// hook's calls, on every iteration after the first of a solve.
 #include <catch2/catch.hpp>
 
 #include <SuiteSparse_config.h>
@@ -12,6 +13,14 @@
 
 #include "arap/arap_fixtures.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define DEFORM_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DEFORM_TEST_ASAN 1
+#endif
+#endif
+
 namespace {
 
 std::atomic<bool> counting{false};
@@ -21,6 +30,30 @@ void note_allocation() {
   if (!counting.load(std::memory_order_relaxed)) return;
   allocations.fetch_add(1, std::memory_order_relaxed);
 }
+
+}  // namespace
+
+#ifdef DEFORM_TEST_ASAN
+
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
+                                                         void (*)(const volatile void*));
+
+namespace {
+
+void on_malloc(const volatile void*, std::size_t) { note_allocation(); }
+void on_free(const volatile void*) {}
+const int hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+
+/// The sanitizer's hook already sees CHOLMOD's mallocs.
+struct CountCholmodAllocations {
+  CountCholmodAllocations() { REQUIRE(hooks_installed != 0); }
+};
+
+}  // namespace
+
+#else
+
+namespace {
 
 void* counted_malloc(std::size_t n) {
   note_allocation();
@@ -75,6 +108,8 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+#endif
 
 namespace {
 
