@@ -369,6 +369,20 @@ class ArapSolver {
     return Status::Ok();
   }
 
+  /// Capacity for solve()'s bfix under the free mask: its fixed rows and the
+  /// free rows next to a fixed one (solves then allocate nothing for it).
+  static void reserve_bfix(const detail::ArapOperator<Scalar, Dim>& op, const std::vector<unsigned char>& free,
+                           std::vector<int>& rows, std::vector<double>& vals) {
+    std::size_t count = 0;
+    for (int i = 0; i < op.n; ++i) {
+      bool touched = !free[i];
+      for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1] && !touched; ++s) touched = !free[op.L.idx[s]];
+      count += touched;
+    }
+    rows.reserve(count);
+    vals.reserve(count * Dim);
+  }
+
   /// handle_of: per vertex, its index in handles or -1.
   static Status index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of) {
     using std::to_string;
@@ -461,6 +475,11 @@ class ArapSolver {
     if (reinit_lbfgs) new_lbfgs.init(static_cast<Eigen::Index>(m.x.size()), o.lbfgs_memory, new_threads);
     Workspace new_ws;
     if (new_threads != m.threads) new_ws.size_for(new_threads, m.op);
+    std::vector<unsigned char> free_after = free_now;
+    for (const int a : added) free_after[a] = 1;
+    std::vector<int> new_bfix_rows;
+    std::vector<double> new_bfix_vals;
+    reserve_bfix(m.op, free_after, new_bfix_rows, new_bfix_vals);
     const auto& L = m.op.L;
     auto column = [&](int i, std::vector<int>& rows, std::vector<double>& values) {
       for (int t = L.ptr[i]; t < L.ptr[i + 1]; ++t) {
@@ -472,9 +491,12 @@ class ArapSolver {
     if (!deleted.empty() || !added.empty()) {
       const Status s = m.llt.modify_rows(deleted, added, column);
       if (!s.ok()) return Status(s.code(), "ARAP: " + s.message());
+      m.llt.prepare_solves(Dim);  // best effort: the factor is already committed, solves allocate if this failed
     }
     // Commit: swaps only.
     m.free.swap(free_now);
+    m.bfix_rows.swap(new_bfix_rows);
+    m.bfix_vals.swap(new_bfix_vals);
     m.n_free += static_cast<int>(added.size()) - static_cast<int>(deleted.size());
     m.handles.swap(new_handles);
     m.handle_of.swap(handle_of);
@@ -646,6 +668,7 @@ class ArapSolver {
 
     const std::size_t n_active_simplices = Sa.size() / nv;
     detail::build_arap_laplacian<Scalar, Dim>(model, Sa.data(), n_active_simplices, nv, wa.data(), na, m.op);
+    reserve_bfix(m.op, m.free, m.bfix_rows, m.bfix_vals);
 
     // The system: L on free rows and columns, identity on fixed ones (lower triangle, CSC).
     const auto& P = m.op.L;
@@ -714,6 +737,7 @@ class ArapSolver {
     if (na > 0) {  // na == 0: every vertex is fixed, nothing to solve
       detail::run_both(threads > 1 && na >= detail::CholmodLLT::kMinSplitSize, [&] { fs = m.llt.analyze(A); }, cells);
       if (fs.ok()) fs = m.llt.factorize(A);
+      if (fs.ok()) fs = m.llt.prepare_solves(Dim);  // the first iteration allocates nothing either
       if (!fs.ok() && fs.code() == StatusCode::NumericalIssue && !o.clamp_negative_weights)
         return Status(fs.code(), "ARAP: " + fs.message() + ": negative cotangent weights (obtuse simplices) make the "
                                  "Laplacian indefinite on the free vertices; set ArapOptions::clamp_negative_weights");
@@ -943,7 +967,7 @@ class ArapSolver {
       if (m.handle_act[h] >= 0)
         for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = static_cast<Scalar>(P(h, d));
     // bfix, on the rows it touches: fixed rows' positions, and free rows
-    // next to fixed ones -L_fixed x_fixed. (The capacity stays: later solves allocate nothing.)
+    // next to fixed ones -L_fixed x_fixed (capacity reserved by compute()).
     m.bfix_rows.clear();
     m.bfix_vals.clear();
     for (int i = 0; i < n; ++i) {

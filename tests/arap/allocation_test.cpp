@@ -1,8 +1,8 @@
-// ARAP: an iteration allocates nothing. The counter sees every allocation:
+// ARAP: after compute(), a solve allocates its result's histories and
+// nothing else, iterations included. The counter sees every allocation:
 // without AddressSanitizer by replacing the global operator new and
 // CHOLMOD's allocator (SuiteSparse_config); under it (which owns operator
-// new and malloc) through its malloc hook. Counted between the progress
-// hook's calls, on every iteration after the first of a solve.
+// new and malloc) through its malloc hook.
 #include <catch2/catch.hpp>
 
 #include <SuiteSparse_config.h>
@@ -113,42 +113,52 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::f
 
 namespace {
 
-/// Allocations during iterations 2.. of two solves in a row (the second
-/// from other targets), with o's acceleration and threading.
+/// Allocations per solve, after compute(): two solves in a row, then one
+/// after a handle change (a row update of the factor), with o's
+/// acceleration and threading.
 template <class Scalar>
-long allocations_in_iterations(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
-                               const Eigen::MatrixXd& P, deform::ArapOptions o) {
+std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
+                                        const Eigen::MatrixXd& P, int extra_handle, deform::ArapOptions o) {
+  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   o.max_iterations = 12;
   o.tolerance = 0;
-  o.on_iteration = [](int iteration, double, double) {
-    if (iteration == 1) allocations.store(0), counting.store(true);
-    return true;
-  };
   deform::ArapSolver<Scalar, 3> solver;
   REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
-  long total = 0;
   const CountCholmodAllocations cholmod_counter;
-  for (const double scale : {1.0, 0.7}) {
-    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> U = V.cast<Scalar>();
-    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> Ps = (scale * P).cast<Scalar>();
-    const deform::ArapResult r = solver.solve(Ps, U);
+  std::vector<long> counts;
+  auto counted_solve = [&](const MatX& targets) {
+    MatX U = V.cast<Scalar>();
+    allocations.store(0);
+    counting.store(true);
+    const deform::ArapResult r = solver.solve(targets, U);
     counting.store(false);
     REQUIRE(r.status.ok());
     REQUIRE(r.iterations == o.max_iterations);
-    total += allocations.load();
-  }
-  return total;
+    counts.push_back(allocations.load());
+  };
+  counted_solve(P.cast<Scalar>());
+  counted_solve((0.7 * P).cast<Scalar>());
+  std::vector<int> h2 = h;
+  h2.push_back(extra_handle);
+  Eigen::MatrixXd P2(P.rows() + 1, 3);
+  P2 << P, V.row(extra_handle) + Eigen::RowVector3d(0, 0, 0.2);
+  REQUIRE(solver.update_handles(h2).info().ok());
+  REQUIRE(solver.row_updates() == 1);
+  counted_solve(P2.cast<Scalar>());
+  return counts;
 }
 
 }  // namespace
 
-TEST_CASE("ARAP: iterations allocate nothing with every acceleration and threading in float and double") {
+TEST_CASE("ARAP: solves allocate only their result with every acceleration and threading in float and double") {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
   // Above 4096 vertices: the threaded local step and the split factor engage.
   deform::mesh::make_grid(120, 40, 3.0, 1.0, V, F, {0.05, 0.1, 7});
   const std::vector<int> h = arap_test::ends(V, 1e-9, 3.0 - 1e-9);
   const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 0.6, 0.9, 3.0);
+  const int extra = 20 * 121 + 60;  // the middle of the grid (121 vertices a row)
+  REQUIRE(std::find(h.begin(), h.end(), extra) == h.end());
   for (const auto acceleration :
        {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs})
     for (const bool parallel : {false, true}) {
@@ -157,8 +167,11 @@ TEST_CASE("ARAP: iterations allocate nothing with every acceleration and threadi
       o.parallel = parallel;
       o.threads = parallel ? 2 : 1;
       INFO("acceleration " << static_cast<int>(acceleration) << ", parallel " << parallel);
-      CHECK(allocations_in_iterations<double>(V, F, h, P, o) == 0);
-      CHECK(allocations_in_iterations<float>(V, F, h, P, o) == 0);
+      // Each solve allocates its ArapResult's two histories, nothing else:
+      // not in its set-up, not in any iteration.
+      const std::vector<long> expected = {2, 2, 2};
+      CHECK(allocations_per_solve<double>(V, F, h, P, extra, o) == expected);
+      CHECK(allocations_per_solve<float>(V, F, h, P, extra, o) == expected);
     }
 }
 

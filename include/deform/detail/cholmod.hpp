@@ -230,8 +230,8 @@ class CholmodLLT {
   template <bool Interleaved>
   Status solve_layout(const double* B, double* X, Eigen::Index k) {
     if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
-    if (is_split() && !factor_->is_super && !factor_->is_ll && k >= 1 && k <= 3) {
-      const std::size_t size = static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
+    if (takes_split_solve(k)) {
+      const std::size_t size = split_work_size(k);
       if (split_work_.size() != size) split_work_.assign(size, 0.0);
       if (k == 1) split_solve<1, Interleaved>(B, X);
       if (k == 2) split_solve<2, Interleaved>(B, X);
@@ -254,6 +254,13 @@ class CholmodLLT {
       if (s.ok()) std::memcpy(X, X_->x, sizeof(double) * static_cast<std::size_t>(n_ * k));
       return s;
     }
+  }
+
+  bool takes_split_solve(Eigen::Index k) const noexcept {
+    return is_split() && !factor_->is_super && !factor_->is_ll && k >= 1 && k <= 3;
+  }
+  std::size_t split_work_size(Eigen::Index k) const noexcept {
+    return static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
   }
 
   /// CHOLMOD's solve of A X_ = B (n by k, column-major) into X_.
@@ -291,6 +298,25 @@ class CholmodLLT {
     if (B.rows() != n_) return Status::invalid_input("CHOLMOD: right-hand side has the wrong size");
     if (X.rows() != B.rows() || X.cols() != B.cols()) X.resize(B.rows(), B.cols());
     return solve(B.data(), X.data(), B.cols());
+  }
+
+  /// Allocates what solves with k right-hand sides need, so that they
+  /// allocate nothing: the split solve's buffer, or else CHOLMOD's
+  /// workspaces, by one solve of zeros. Call after factorize() and
+  /// modify_rows(). Throws nothing; on failure solves allocate when needed.
+  Status prepare_solves(Eigen::Index k) noexcept {
+    try {
+      if (!ready()) return Status::not_initialized("CHOLMOD: prepare_solves before a successful factorize");
+      if (takes_split_solve(k)) {
+        if (split_work_.size() != split_work_size(k)) split_work_.assign(split_work_size(k), 0.0);
+        return Status::Ok();
+      }
+      const std::vector<double> zeros(static_cast<std::size_t>(n_ * k), 0.0);
+      std::vector<double> x(zeros.size());
+      return solve_interleaved(zeros.data(), x.data(), k);
+    } catch (...) {
+      return Status::out_of_memory("no memory");  // short: fits the string's own buffer, allocates nothing
+    }
   }
 
   /// Low-rank row modifications of the factor (CHOLMOD Modify; Davis & Hager,
