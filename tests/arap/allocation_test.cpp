@@ -124,6 +124,8 @@ std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::M
   o.tolerance = 0;
   deform::ArapSolver<Scalar, 3> solver;
   REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
+  REQUIRE(solver.is_supernodal() == (o.cholmod_mode == deform::CholmodMode::Supernodal));
+  REQUIRE(solver.split_factor() == o.parallel);
   const CountCholmodAllocations cholmod_counter;
   std::vector<long> counts;
   auto counted_solve = [&](const MatX& targets) {
@@ -161,12 +163,13 @@ TEST_CASE("ARAP: solves allocate only their result with every acceleration and t
   REQUIRE(std::find(h.begin(), h.end(), extra) == h.end());
   for (const auto acceleration :
        {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs})
-    for (const bool parallel : {false, true}) {
+    for (const int setup : {0, 1, 2}) {  // one thread; two (the split factor); one, supernodal
       deform::ArapOptions o;
       o.acceleration = acceleration;
-      o.parallel = parallel;
-      o.threads = parallel ? 2 : 1;
-      INFO("acceleration " << static_cast<int>(acceleration) << ", parallel " << parallel);
+      o.parallel = setup == 1;
+      o.threads = setup == 1 ? 2 : 1;
+      if (setup == 2) o.cholmod_mode = deform::CholmodMode::Supernodal;
+      INFO("acceleration " << static_cast<int>(acceleration) << ", set-up " << setup);
       // Each solve allocates its ArapResult's two histories, nothing else:
       // not in its set-up, not in any iteration.
       const std::vector<long> expected = {2, 2, 2};

@@ -302,8 +302,8 @@ class CholmodLLT {
 
   /// Allocates what solves with k right-hand sides need, so that they
   /// allocate nothing: the split solve's buffer, or else CHOLMOD's
-  /// workspaces, by one solve of zeros. Call after factorize() and
-  /// modify_rows(). Throws nothing; on failure solves allocate when needed.
+  /// workspaces. Call after factorize() and modify_rows(). Throws nothing;
+  /// on failure solves allocate when needed.
   Status prepare_solves(Eigen::Index k) noexcept {
     try {
       if (!ready()) return Status::not_initialized("CHOLMOD: prepare_solves before a successful factorize");
@@ -311,9 +311,19 @@ class CholmodLLT {
         if (split_work_.size() != split_work_size(k)) split_work_.assign(split_work_size(k), 0.0);
         return Status::Ok();
       }
-      const std::vector<double> zeros(static_cast<std::size_t>(n_ * k), 0.0);
-      std::vector<double> x(zeros.size());
-      return solve_interleaved(zeros.data(), x.data(), k);
+      // The shapes cholmod_solve2 asks for (the allocation test checks them).
+      const std::size_t N = static_cast<std::size_t>(n_), K = static_cast<std::size_t>(k);
+      if (transposed_.size() != N * K) transposed_.assign(N * K, 0.0);
+      cholmod_ensure_dense(&X_, N, K, N, CHOLMOD_REAL, &common_);
+      if (factor_->is_super) {
+        cholmod_ensure_dense(&Y_, N, K, N, CHOLMOD_REAL, &common_);
+        cholmod_ensure_dense(&E_, K, factor_->maxesize, K, CHOLMOD_REAL, &common_);
+      } else {
+        const std::size_t rows = std::max<std::size_t>(4, K);
+        cholmod_ensure_dense(&Y_, rows, N, rows, CHOLMOD_REAL, &common_);
+      }
+      if (common_.status < CHOLMOD_OK) return failure("CHOLMOD: no memory for the solve workspaces");
+      return Status::Ok();
     } catch (...) {
       return Status::out_of_memory("no memory");  // short: fits the string's own buffer, allocates nothing
     }
