@@ -64,6 +64,9 @@ TEST_CASE("ARAP bad input: empty mesh") {
   CHECK(mentions(solver.info(), "empty"));
   Eigen::MatrixXd U(0, 3);
   CHECK(solver.solve(Eigen::MatrixXd(0, 3), U).status.code() == StatusCode::NotInitialized);
+  const Eigen::MatrixXd V5 = Eigen::MatrixXd::Random(5, 3);  // vertices but no faces
+  CHECK(solver.compute(V5, F, {0}).info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "F has no rows"));
 }
 
 TEST_CASE("ARAP bad input: F index out of range, wrong shapes") {
