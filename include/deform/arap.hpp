@@ -291,6 +291,12 @@ class ArapSolver {
   }
 
  private:
+  /// Cells from which the local step runs on the option's threads. Two
+  /// threads pay off from a few hundred cells: in a one-off A/B on the
+  /// 2-core bench machine, plain iterations took 10-20% less at 500 to
+  /// 2,300 vertices, the same at 300.
+  static constexpr int kParallelLocalStepFrom = 512;
+
   /// Per-thread right-hand-side buffers of evaluate(); zero between calls.
   struct Workspace {
     std::vector<double> scratch;           // (threads - 1) * n * Dim
@@ -839,7 +845,7 @@ class ArapSolver {
     const bool rows = !solved;  // the local step adds u.(L U) (vertex cells)
     double e = 0;
 #ifdef _OPENMP
-    if (m.threads > 1 && op.n_cells >= 4096) {
+    if (m.threads > 1 && op.n_cells >= kParallelLocalStepFrom) {
       const std::size_t nd = static_cast<std::size_t>(op.n) * Dim;
 #pragma omp parallel num_threads(m.threads) reduction(+ : e)
       {
