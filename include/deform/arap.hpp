@@ -80,8 +80,8 @@ struct ArapOptions {
   /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
   double tolerance = 1e-6;
   /// Default Lbfgs: the least time to a tolerance (on the bench's bent grids
-  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 8% to
-  /// 27% more time per iteration), and after any given number of iterations
+  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 11% to
+  /// 42% more time per iteration), and after any given number of iterations
   /// a lower energy than plain local-global or libigl. It may settle in a
   /// different, lower local minimum than plain; None is plain local-global
   /// (the shapes libigl converges to).
