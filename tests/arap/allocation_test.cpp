@@ -152,6 +152,17 @@ std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::M
 
 }  // namespace
 
+#ifdef DEFORM_TEST_ASAN
+// The sanitizer's hook also sees BLAS's own allocations, and OpenBLAS's
+// small-matrix dgemm (SkylakeX) allocates in each call that CHOLMOD's
+// supernodal solve makes: that set-up is checked in the normal build, whose
+// counter sees deform's and CHOLMOD's allocations. (The other set-ups call
+// no BLAS.)
+constexpr int kSetups = 2;
+#else
+constexpr int kSetups = 3;
+#endif
+
 TEST_CASE("ARAP: solves allocate only their result with every acceleration and threading in float and double") {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
@@ -163,7 +174,7 @@ TEST_CASE("ARAP: solves allocate only their result with every acceleration and t
   REQUIRE(std::find(h.begin(), h.end(), extra) == h.end());
   for (const auto acceleration :
        {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs})
-    for (const int setup : {0, 1, 2}) {  // one thread; two (the split factor); one, supernodal
+    for (int setup = 0; setup < kSetups; ++setup) {  // one thread; two (the split factor); one, supernodal
       deform::ArapOptions o;
       o.acceleration = acceleration;
       o.parallel = setup == 1;
