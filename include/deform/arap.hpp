@@ -293,7 +293,7 @@ class ArapSolver {
  private:
   /// Cells from which the local step runs on the option's threads. Two
   /// threads pay off from a few hundred cells: in a one-off A/B on the
-  /// 2-core bench machine, plain iterations took 10-20% less at 500 to
+  /// 2-core bench machine, plain iterations took 8-21% less at 500 to
   /// 2,300 vertices, the same at 300.
   static constexpr int kParallelLocalStepFrom = 512;
 
@@ -344,7 +344,6 @@ class ArapSolver {
     std::string note;                   // what compute() skipped, repeated by handle changes
     std::vector<int> handle_act;        // per handle: active index or -1
     std::vector<unsigned char> free;    // per active vertex
-    std::vector<double> rest;           // active rest positions, n by Dim row-major
     detail::ArapOperator<Scalar, Dim> op;
     detail::CholmodLLT llt;
     // Per-solve buffers, allocated in compute().
@@ -660,12 +659,12 @@ class ArapSolver {
       wa.insert(wa.end(), w.begin() + good_index[s] * ne, w.begin() + (good_index[s] + 1) * ne);
     }
     const int na = static_cast<int>(m.act2glob.size());
-    m.rest.resize(static_cast<std::size_t>(na) * Dim);
+    std::vector<double> rest(static_cast<std::size_t>(na) * Dim);  // active rest positions, row-major (cells only)
     m.free.assign(static_cast<std::size_t>(na), 0);
     m.n_free = 0;
     for (int i = 0; i < na; ++i) {
       const int v = m.act2glob[i];
-      for (int d = 0; d < Dim; ++d) m.rest[i * Dim + d] = static_cast<double>(V(v, d));
+      for (int d = 0; d < Dim; ++d) rest[i * Dim + d] = static_cast<double>(V(v, d));
       m.free[i] = in_problem[v] && handle_of[v] < 0;
       m.n_free += m.free[i];
     }
@@ -711,7 +710,7 @@ class ArapSolver {
     std::size_t non_manifold = 0;
     std::pair<int, int> first_non_manifold{std::numeric_limits<int>::max(), 0};
     auto cells = [&] {
-      detail::build_arap_cells<Scalar, Dim>(model, Sa.data(), n_active_simplices, nv, wa.data(), m.rest.data(), m.op);
+      detail::build_arap_cells<Scalar, Dim>(model, Sa.data(), n_active_simplices, nv, wa.data(), rest.data(), m.op);
       m.V_in.resize(static_cast<std::size_t>(n) * Dim);
       for (int i = 0; i < n; ++i)
         for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));

@@ -259,6 +259,11 @@ class CholmodLLT {
   bool takes_split_solve(Eigen::Index k) const noexcept {
     return is_split() && !factor_->is_super && !factor_->is_ll && k >= 1 && k <= 3;
   }
+  /// Rows of the Y workspace (rows by n) of cholmod_solve2 on a simplicial
+  /// factor: it solves up to 4 columns at a time.
+  static std::size_t simplicial_workspace_rows(Eigen::Index k) noexcept {
+    return std::max<std::size_t>(4, static_cast<std::size_t>(k));
+  }
   std::size_t split_work_size(Eigen::Index k) const noexcept {
     return static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
   }
@@ -282,7 +287,7 @@ class CholmodLLT {
     // for its last block of columns (3 of 4 here), so the next call's
     // cholmod_ensure_dense would free and reallocate it: restore the shape
     // (the allocation-counting test catches a CHOLMOD that differs).
-    const std::size_t rows = std::max<std::size_t>(4, static_cast<std::size_t>(k));
+    const std::size_t rows = simplicial_workspace_rows(k);
     if (!factor_->is_super && Y_ && Y_->nzmax >= rows * static_cast<std::size_t>(n_)) {
       Y_->nrow = rows;
       Y_->ncol = static_cast<std::size_t>(n_);
@@ -319,7 +324,7 @@ class CholmodLLT {
         cholmod_ensure_dense(&Y_, N, K, N, CHOLMOD_REAL, &common_);
         cholmod_ensure_dense(&E_, K, factor_->maxesize, K, CHOLMOD_REAL, &common_);
       } else {
-        const std::size_t rows = std::max<std::size_t>(4, K);
+        const std::size_t rows = simplicial_workspace_rows(k);
         cholmod_ensure_dense(&Y_, rows, N, rows, CHOLMOD_REAL, &common_);
       }
       if (common_.status < CHOLMOD_OK) return failure("CHOLMOD: no memory for the solve workspaces");
