@@ -120,6 +120,8 @@ int main(int argc, char** argv) {
   bench::Csv accel(args.out + "/arap_acceleration.csv",
                    "mesh,vertices,method,iterations,converged,plain_iterations,plain_converged,fewer_iterations,"
                    "rejected,per_iteration_s,per_iteration_over_plain,time_to_tol_s,final_energy");
+  bench::Csv converged(args.out + "/arap_converged.csv",
+                       "mesh,vertices,iterations,energy_lbfgs,energy_plain,max_diff_over_diag");
   std::ofstream manifest(args.out + "/arap_scenes.csv");
   manifest << "name,vertices,faces,handles,K,converged_iterations\n";
 
@@ -237,7 +239,6 @@ int main(int argc, char** argv) {
                       method_names[a], 1e3 * p, p / plain_per, to_tol[0].converged ? "" : ">= ", fewer);
         }
       }
-      const int plain_iterations = to_tol[0].iterations;
 
       // Changing the handles: compute again with one more / one fewer.
       {
@@ -268,19 +269,37 @@ int main(int argc, char** argv) {
       write_bin(base + "_h.bin", Eigen::Map<const Eigen::VectorXi>(s.h.data(), static_cast<Eigen::Index>(s.h.size())));
       write_bin(base + "_P.bin", s.P);
       write_bin(base + "_UK.bin", U_K);
+      // Converged shapes on the small meshes, to compare with libigl's: ours
+      // by L-BFGS and by plain local-global (libigl's iteration), each run for
+      // kConvergedIterations with no tolerance, and how far apart they end.
+      constexpr int kConvergedIterations = 20000;
       int conv_iters = 0;
-      if (nV <= 2000) {  // a converged shape to compare with libigl's
-        deform::ArapOptions o;
-        best->apply(o);
-        o.acceleration = deform::ArapAcceleration::None;  // libigl's fixed point
-        o.max_iterations = std::min(2 * plain_iterations + 200, 5000);
-        o.tolerance = 0;
-        deform::ArapSolver<double, 3> solver;
-        solver.compute(s.V, s.F, s.h, o);
-        Eigen::MatrixXd U = s.V;
-        solver.solve(s.P, U);
-        conv_iters = o.max_iterations;
-        write_bin(base + "_Uconv.bin", U);
+      if (nV <= 2000) {
+        Eigen::MatrixXd shape[2];
+        double energy[2];
+        for (int a = 0; a < 2; ++a) {
+          deform::ArapOptions o;
+          best->apply(o);
+          o.acceleration = a == 0 ? deform::ArapAcceleration::Lbfgs : deform::ArapAcceleration::None;
+          o.max_iterations = kConvergedIterations;
+          o.tolerance = 0;
+          deform::ArapSolver<double, 3> solver;
+          solver.compute(s.V, s.F, s.h, o);
+          shape[a] = s.V;
+          energy[a] = solver.solve(s.P, shape[a]).energy;
+        }
+        const double diag = (s.V.colwise().maxCoeff() - s.V.colwise().minCoeff()).norm();
+        const double apart = (shape[0] - shape[1]).cwiseAbs().maxCoeff() / diag;
+        auto digits15 = [](double x) {  // the two energies agree to far more than the CSV's 6 digits
+          char b[32];
+          std::snprintf(b, sizeof b, "%.15g", x);
+          return std::string(b);
+        };
+        converged.row(kind, nV, kConvergedIterations, digits15(energy[0]), digits15(energy[1]), apart);
+        std::printf("  converged (%d iterations): L-BFGS energy %.15g, plain %.15g; shapes apart %.2e of the diagonal\n",
+                    kConvergedIterations, energy[0], energy[1], apart);
+        conv_iters = kConvergedIterations;
+        write_bin(base + "_Uconv.bin", shape[0]);
       }
       manifest << s.name << "," << nV << "," << s.F.rows() << "," << s.h.size() << "," << K << "," << conv_iters << "\n";
       manifest.flush();

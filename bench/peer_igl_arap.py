@@ -70,7 +70,8 @@ def main():
     his.write(f"# {machine}\n")
     rw, hw = csv.writer(res), csv.writer(his)
     rw.writerow(["mesh", "vertices", "precompute_s", "iteration_s", "K", "energy_after_K_igl", "energy_after_K_ours",
-                 "converged_iterations", "converged_max_diff_over_diag"])
+                 "converged_iterations", "converged_max_diff_over_diag", "igl_moved_last_half_over_diag",
+                 "energy_converged_igl", "energy_converged_ours"])
     hw.writerow(["mesh", "vertices", "iteration", "time_s", "energy"])
     with open(os.path.join(args.out, "arap_scenes.csv")) as f:
         scenes = list(csv.DictReader(f))
@@ -102,17 +103,24 @@ def main():
         e_igl, e_ours = sr_energy(V, F, U), sr_energy(V, F, UK)
 
         conv_iters = int(s["converged_iterations"])
-        diff = float("nan")
+        # Converged shapes: libigl runs the bench's count in two halves, so
+        # that it also says how far its own shape still moved in the second.
+        diff = moved = ec_igl = ec_ours = float("nan")
         if conv_iters > 0:
-            data.max_iter = conv_iters
-            Uc = igl.arap_solve(P, data, V)
+            data.max_iter = conv_iters // 2
+            U_half = igl.arap_solve(P, data, V)
+            Uc = igl.arap_solve(P, data, U_half)
             ours = load(base, "Uconv", np.float64, 3)
             diag = np.linalg.norm(V.max(axis=0) - V.min(axis=0))
             diff = float(np.abs(Uc - ours).max() / diag)
-        rw.writerow([s["name"].split("_")[0], n, pre, it, K, e_igl, e_ours, conv_iters, diff])
+            moved = float(np.abs(Uc - U_half).max() / diag)
+            ec_igl, ec_ours = sr_energy(V, F, Uc), sr_energy(V, F, ours)
+        rw.writerow([s["name"].split("_")[0], n, pre, it, K, e_igl, e_ours, conv_iters, diff, moved, repr(ec_igl),
+                     repr(ec_ours)])
         res.flush()
         print(f"{s['name']}: libigl precompute {pre:.4f} s, {1e3 * it:.3f} ms/iteration; energy after {K}: "
-              f"libigl {e_igl:.6g}, ours {e_ours:.6g}; converged diff/diag {diff:.2e}", flush=True)
+              f"libigl {e_igl:.6g}, ours {e_ours:.6g}; converged diff/diag {diff:.2e} (libigl moved {moved:.2e} "
+              f"in its last {conv_iters // 2}), energy libigl {ec_igl:.15g}, ours {ec_ours:.15g}", flush=True)
 
         # Energy against wall time: one iteration per call, continuing from U.
         hn = args.history_iterations or (200 if n <= 20000 else 30 if n <= 200000 else 5)

@@ -74,7 +74,9 @@ class Lbfgs {
     const bool record = have_prev_;
     const int slot = record ? (first_ + count_) % m_ : 0;  // the oldest pair's slot when full
     if (record && count_ == m_) first_ = (first_ + 1) % m_, --count_;
-    // Sums of pass 1, by slot: S^T grad, Z^T grad, S^T y_new, Z^T y_new; then s.s and y.y.
+    // Sums of pass 1, by slot: S^T grad and Z^T grad; then s.s, y.y, s.y and
+    // z.y of the new pair. The old pairs' s_j.y and z_j.y are differences of
+    // this pass's sums and the last one's (y = grad - grad_prev).
     double sums[kSums] = {};
     const int m = m_;
     Stored* S = S_.data();
@@ -88,7 +90,6 @@ class Lbfgs {
     // the dot products over the block while it is in L1 (omp simd: the sums
     // may be reordered, which plain C++ forbids without -ffast-math).
     auto pass1 = [&](Eigen::Index i0, Eigen::Index i1, double* acc) {
-      double y[kBlock];
       for (Eigen::Index b0 = i0; b0 < i1; b0 += kBlock) {
         const int nb = static_cast<int>(std::min<Eigen::Index>(kBlock, i1 - b0));
         const Scalar* xb = x + b0;
@@ -101,21 +102,26 @@ class Lbfgs {
           const double* fp = f_prev + b0;
           Stored* Sn = S + slot * N_ + b0;
           Stored* Zn = Z + slot * N_ + b0;
-          double ss = 0, yy = 0;
-#pragma omp simd reduction(+ : ss, yy)
+          double ss = 0, yy = 0, sy = 0, zy = 0;
+#pragma omp simd reduction(+ : ss, yy, sy, zy)
           for (int i = 0; i < nb; ++i) {
             const double xi = static_cast<double>(xb[i]);
             const double f = static_cast<double>(gb[i]) - xi;
             const Stored s = static_cast<Stored>(xi - static_cast<double>(xp[i]));
-            y[i] = gr[i] - gp[i];
+            const Stored z = static_cast<Stored>(fp[i] - f);
+            const double y = gr[i] - gp[i];
             Sn[i] = s;
-            Zn[i] = static_cast<Stored>(fp[i] - f);
+            Zn[i] = z;
             fb[i] = f;
             ss += static_cast<double>(s) * static_cast<double>(s);
-            yy += y[i] * y[i];
+            yy += y * y;
+            sy += static_cast<double>(s) * y;
+            zy += static_cast<double>(z) * y;
           }
-          acc[4 * kMaxMemory] += ss;
-          acc[4 * kMaxMemory + 1] += yy;
+          acc[2 * kMaxMemory] += ss;
+          acc[2 * kMaxMemory + 1] += yy;
+          acc[2 * kMaxMemory + 2] += sy;
+          acc[2 * kMaxMemory + 3] += zy;
         } else {
 #pragma omp simd
           for (int i = 0; i < nb; ++i) fb[i] = static_cast<double>(gb[i]) - static_cast<double>(xb[i]);
@@ -124,37 +130,33 @@ class Lbfgs {
           const int j = t < count_ ? (first_ + t) % m : slot;
           const Stored* Sj = S + j * N_ + b0;
           const Stored* Zj = Z + j * N_ + b0;
-          double sg = 0, zg = 0, sy = 0, zy = 0;
-#pragma omp simd reduction(+ : sg, zg, sy, zy)
+          double sg = 0, zg = 0;
+#pragma omp simd reduction(+ : sg, zg)
           for (int i = 0; i < nb; ++i) {
-            const double si = static_cast<double>(Sj[i]), zi = static_cast<double>(Zj[i]);
-            sg += si * gr[i];
-            zg += zi * gr[i];
-            sy += si * y[i];
-            zy += zi * y[i];
+            sg += static_cast<double>(Sj[i]) * gr[i];
+            zg += static_cast<double>(Zj[i]) * gr[i];
           }
           acc[j] += sg;
           acc[kMaxMemory + j] += zg;
-          acc[2 * kMaxMemory + j] += sy;
-          acc[3 * kMaxMemory + j] += zy;
         }
       }
     };
     parallel_sum(pass1, sums);
     have_prev_ = true;
     if (record) {
-      const double sy = sums[2 * kMaxMemory + slot];
-      if (sy > 1e-10 * std::sqrt(sums[4 * kMaxMemory] * sums[4 * kMaxMemory + 1])) {
+      const double sy = sums[2 * kMaxMemory + 2];
+      if (sy > 1e-10 * std::sqrt(sums[2 * kMaxMemory] * sums[2 * kMaxMemory + 1])) {
         for (int t = 0; t < count_; ++t) {  // the new column of R = S^T Y and of Y^T Z
           const int j = (first_ + t) % m_;
-          SY_(j, slot) = sums[2 * kMaxMemory + j];
-          YZ_(j, slot) = YZ_(slot, j) = sums[3 * kMaxMemory + j];
+          SY_(j, slot) = sums[j] - last_sg_[j];
+          YZ_(j, slot) = YZ_(slot, j) = sums[kMaxMemory + j] - last_zg_[j];
         }
         SY_(slot, slot) = sy;
-        YZ_(slot, slot) = sums[3 * kMaxMemory + slot];
+        YZ_(slot, slot) = sums[2 * kMaxMemory + 3];
         ++count_;
       }
     }
+    for (int j = 0; j < m_; ++j) last_sg_[j] = sums[j], last_zg_[j] = sums[kMaxMemory + j];
     // Small system in chronological order: c = R^-1 a, p = R^-T ((D + Y^T Z) c - b),
     // a = S^T grad, b = Z^T grad; then d = -H grad = f - S p + Z c.
     double coef_s[kMaxMemory] = {}, coef_z[kMaxMemory] = {};
@@ -234,10 +236,13 @@ class Lbfgs {
   }
 
  private:
-  static constexpr int kSums = 4 * kMaxMemory + 2;
-  // Two threads pay from here: at 10k vertices (30k unknowns) they cut the
-  // passes' share of an iteration from about 16% to 10% (one-off A/B).
-  static constexpr Eigen::Index kParallelFrom = 1 << 13;
+  static constexpr int kSums = 2 * kMaxMemory + 4;
+  // Two threads pay from here: the local step's threads wrote the gradient's
+  // halves, so each pass reads its half from its own core's cache. In
+  // one-off A/Bs on the bench's bent grid and twisted tube, L-BFGS
+  // iterations at 1k vertices (3k unknowns) took 6-11% less time than with
+  // one thread, and the same at 540 vertices.
+  static constexpr Eigen::Index kParallelFrom = 1 << 11;
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMemory, kMaxMemory>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMemory, 1>;
 
@@ -271,6 +276,7 @@ class Lbfgs {
   std::vector<Stored> S_, Z_;
   std::vector<double> grad_[2], f_[2];
   std::vector<Scalar> trial_;
+  double last_sg_[kMaxMemory] = {}, last_zg_[kMaxMemory] = {};  // S^T grad and Z^T grad of the last direction()
   Eigen::Matrix<double, kMaxMemory, kMaxMemory> SY_ = Eigen::Matrix<double, kMaxMemory, kMaxMemory>::Zero();
   Eigen::Matrix<double, kMaxMemory, kMaxMemory> YZ_ = Eigen::Matrix<double, kMaxMemory, kMaxMemory>::Zero();
 };

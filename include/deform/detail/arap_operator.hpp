@@ -314,36 +314,42 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
     for (int d = 0; d < Dim; ++d) to[static_cast<std::size_t>(i) * Dim + d] += static_cast<double>(sign * v[d][l]);
   };
   // M of the block's cells (and, with rows_too, L U over the same entries),
-  // lane by lane in local arrays the compiler keeps in vector registers.
+  // lane by lane in local arrays the compiler keeps in vector registers:
+  // H lanes (32 bytes of Scalar) at a time, so that the accumulators, the
+  // anchor and the differences fit the 16 / 32 vector registers at the
+  // usual 256-bit width (a whole block of double spills).
   auto covariances = [&](auto rows_too, int c0, int b, int lanes) {
-    const int* anchor = &op.anchor[static_cast<std::size_t>(b) * W];
-    Scalar ua[Dim][W];
-    for (int a = 0; a < Dim; ++a)
-      for (int l = 0; l < W; ++l) ua[a][l] = U[anchor[l] * Dim + a];
-    Scalar m[Dim * Dim][W] = {};
-    double lu[Dim][W] = {};
-    for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
-      const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W];
-      const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W];
-      Scalar du[Dim][W];
+    constexpr int H = std::min(W, static_cast<int>(32 / sizeof(Scalar)));
+    for (int h0 = 0; h0 < lanes; h0 += H) {
+      const int* anchor = &op.anchor[static_cast<std::size_t>(b) * W + h0];
+      Scalar ua[Dim][H];
       for (int a = 0; a < Dim; ++a)
-        for (int l = 0; l < W; ++l) du[a][l] = U[vtx[l] * Dim + a] - ua[a][l];
-      for (int e = 0; e < Dim; ++e)
+        for (int l = 0; l < H; ++l) ua[a][l] = U[anchor[l] * Dim + a];
+      Scalar m[Dim * Dim][H] = {};
+      double lu[Dim][H] = {};
+      for (int s = op.block_ptr[b]; s < op.block_ptr[b + 1]; ++s) {
+        const int* vtx = &op.lane_vtx[static_cast<std::size_t>(s) * W + h0];
+        const Scalar* c = &op.lane_coef[static_cast<std::size_t>(s) * Dim * W + h0];
+        Scalar du[Dim][H];
         for (int a = 0; a < Dim; ++a)
-          for (int l = 0; l < W; ++l) m[a + e * Dim][l] += du[a][l] * c[e * W + l];
-      if constexpr (decltype(rows_too)::value) {
-        const double* w = &op.lane_L[static_cast<std::size_t>(s) * W];
-        for (int a = 0; a < Dim; ++a)
-          for (int l = 0; l < W; ++l) lu[a][l] += w[l] * static_cast<double>(du[a][l]);
+          for (int l = 0; l < H; ++l) du[a][l] = U[vtx[l] * Dim + a] - ua[a][l];
+        for (int e = 0; e < Dim; ++e)
+          for (int a = 0; a < Dim; ++a)
+            for (int l = 0; l < H; ++l) m[a + e * Dim][l] += du[a][l] * c[e * W + l];
+        if constexpr (decltype(rows_too)::value) {
+          const double* w = &op.lane_L[static_cast<std::size_t>(s) * W + h0];
+          for (int a = 0; a < Dim; ++a)
+            for (int l = 0; l < H; ++l) lu[a][l] += w[l] * static_cast<double>(du[a][l]);
+        }
       }
-    }
-    for (int l = 0; l < lanes; ++l) {
-      const int k = b * W + l;
-      for (int e = 0; e < Dim * Dim; ++e) M[k - c0](e) = m[e][l];
-      if constexpr (decltype(rows_too)::value) {
-        for (int a = 0; a < Dim; ++a) {
-          if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
-          quadratic += static_cast<double>(ua[a][l]) * lu[a][l];
+      for (int l = 0; l < std::min(H, lanes - h0); ++l) {
+        const int k = b * W + h0 + l;
+        for (int e = 0; e < Dim * Dim; ++e) M[k - c0](e) = m[e][l];
+        if constexpr (decltype(rows_too)::value) {
+          for (int a = 0; a < Dim; ++a) {
+            if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
+            quadratic += static_cast<double>(ua[a][l]) * lu[a][l];
+          }
         }
       }
     }
