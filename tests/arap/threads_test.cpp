@@ -58,7 +58,7 @@ TEST_CASE("ARAP: two threads give the one-thread result (triangles, tets, float)
   compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-9);
   compare_thread_counts<double>(V, F, deform::ArapEnergy::Spokes, 1e-9);
   compare_thread_counts<float>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-4);
-  // L-BFGS's passes over its pairs split in two as well (from 1 << 15 unknowns).
+  // L-BFGS's passes over its pairs split in two as well.
   compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-7, deform::ArapAcceleration::Lbfgs);
   Eigen::MatrixXd T;
   Eigen::MatrixXi E;
