@@ -52,21 +52,35 @@ def main():
 
     per = defaultdict(dict)
     for r in rows(os.path.join(a.out, "arap_modes.csv")):
-        per[(r["mesh"], "ours " + r["mode"])][int(r["vertices"])] = float(r["iteration_s"])
-        per[(r["mesh"], "CHOLMOD solve floor " + r["mode"])][int(r["vertices"])] = float(r["solve_floor_s"])
+        per[(r["mesh"], r["mode"], "ours")][int(r["vertices"])] = float(r["iteration_s"])
+        per[(r["mesh"], r["mode"], "floor")][int(r["vertices"])] = float(r["solve_floor_s"])
     for r in rows(os.path.join(a.out, "igl_results.csv")):
-        per[(r["mesh"], "libigl")][int(r["vertices"])] = float(r["iteration_s"])
+        per[(r["mesh"], "libigl", "libigl")][int(r["vertices"])] = float(r["iteration_s"])
     if per:
-        plt.figure(figsize=(6, 4.5))
-        for (m, label), d in sorted(per.items()):
-            ns = sorted(d)
-            plt.loglog(ns, [d[n] for n in ns], marker="o", linestyle="--" if "floor" in label else "-",
-                       label=f"{m}: {label}")
-        plt.xlabel("vertices")
-        plt.ylabel("time per iteration [s]")
-        plt.legend(fontsize=7)
-        plt.tight_layout()
-        plt.savefig(os.path.join(a.out, "arap_iteration_time.png"), dpi=110)
+        # One panel per mesh; one colour per set-up, solid for a whole
+        # iteration and dashed for its solve alone (the floor); libigl black.
+        meshes = sorted({m for m, _, _ in per})
+        modes = sorted({mode for _, mode, kind in per if kind != "libigl"})
+        colour = {mode: f"C{i}" for i, mode in enumerate(modes)}
+        fig, axes = plt.subplots(1, len(meshes), figsize=(5.5 * len(meshes), 4.5), sharey=True, squeeze=False)
+        for ax, m in zip(axes[0], meshes):
+            for (mm, mode, kind), d in sorted(per.items()):
+                if mm != m:
+                    continue
+                ns = sorted(d)
+                if kind == "libigl":
+                    ax.loglog(ns, [d[n] for n in ns], marker="s", color="black", linewidth=2, label="libigl")
+                else:
+                    ax.loglog(ns, [d[n] for n in ns], marker="o" if kind == "ours" else ".",
+                              linestyle="-" if kind == "ours" else "--", color=colour[mode],
+                              label=f"ours, {mode}" if kind == "ours" else f"solve alone, {mode}")
+            ax.set_title(m)
+            ax.set_xlabel("vertices")
+            ax.grid(True, which="major", alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0][0].set_ylabel("time per iteration [s] (plain local-global)")
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.out, "arap_iteration_time.png"), dpi=110)
         plt.close()
 
 
