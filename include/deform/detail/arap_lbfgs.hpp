@@ -239,9 +239,10 @@ class Lbfgs {
   static constexpr int kSums = 2 * kMaxMemory + 4;
   // Two threads pay from here: the local step's threads wrote the gradient's
   // halves, so each pass reads its half from its own core's cache. In
-  // one-off A/Bs on the bench's bent grid and twisted tube, L-BFGS
-  // iterations at 1k vertices (3k unknowns) took 6-11% less time than with
-  // one thread, and the same at 540 vertices.
+  // one-off interleaved A/Bs on the bench's twisted tube at 1k vertices (3k
+  // unknowns), L-BFGS iterations took 6-8% less time than with one thread;
+  // on the bent grid 7% less in one pair of two and 2% more in the other,
+  // and the same at 540 vertices.
   static constexpr Eigen::Index kParallelFrom = 1 << 11;
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMemory, kMaxMemory>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMemory, 1>;
