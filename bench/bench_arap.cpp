@@ -113,6 +113,12 @@ int main(int argc, char** argv) {
 
   bench::Csv modes(args.out + "/arap_modes.csv",
                    "mesh,vertices,mode,precompute_s,iteration_s,solve_floor_s,iteration_over_floor,factor_nnz");
+  // The floor of an iteration is one CHOLMOD solve with Dim right-hand
+  // sides; the default set-up solves with its own two-thread substitution on
+  // CHOLMOD's factor, so its iteration is set against both.
+  bench::Csv floor_csv(args.out + "/arap_floor.csv",
+                       "mesh,vertices,default_iteration_s,own_floor_s,iteration_over_own_floor,cholmod_floor_s,"
+                       "cholmod_floor_mode,iteration_over_cholmod_floor");
   bench::Csv conv(args.out + "/arap_convergence.csv",
                   "mesh,vertices,method,mode,precompute_s,iteration_s,iterations,time_to_tol_s,final_energy,energy_after_K");
   bench::Csv hist(args.out + "/arap_history.csv", "mesh,vertices,method,iteration,time_s,energy");
@@ -135,6 +141,8 @@ int main(int argc, char** argv) {
       // Each factorization set-up (kVariants): precompute, iteration, solve floor.
       double best_iter = 1e300;
       const Variant* best = &kVariants[0];
+      double default_iter = 0, own_floor = 0, own_ratio = 0, cholmod_floor = 1e300;
+      const char* cholmod_mode = "";
       for (const Variant& variant : kVariants) {
         deform::ArapOptions o;
         variant.apply(o);
@@ -164,7 +172,15 @@ int main(int argc, char** argv) {
                     1e3 * it, 1e3 * floor, ratio);
         modes.row(kind, nV, mname, pre, it, floor, ratio, solver.factor_nonzeros());
         if (it < best_iter) best_iter = it, best = &variant;
+        if (&variant == &kVariants[0]) {
+          default_iter = it, own_floor = floor, own_ratio = ratio;
+        } else if (floor < cholmod_floor) {
+          cholmod_floor = floor, cholmod_mode = mname;
+        }
       }
+      std::printf("  default iteration %.3f ms: x%.2f its own solve, x%.2f the fastest CHOLMOD solve (%s, %.3f ms)\n",
+                  1e3 * default_iter, own_ratio, default_iter / cholmod_floor, cholmod_mode, 1e3 * cholmod_floor);
+      floor_csv.row(kind, nV, default_iter, own_floor, own_ratio, cholmod_floor, cholmod_mode, default_iter / cholmod_floor);
 
       // Plain, Anderson and L-BFGS to the 1e-6 tolerance, with the better mode.
       // Iteration caps keep the default run within its budget; a capped plain

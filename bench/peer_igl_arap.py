@@ -3,7 +3,10 @@
 that bench_arap wrote into --out DIR (same mesh, handles, start U = V and
 iteration count), and evaluates both results with one independent numpy
 spokes-and-rims energy, so that the comparison does not depend on either
-library's normalisation.
+library's normalisation. Where the bench wrote a converged shape, it also
+probes which fixed point is the energy's minimum: libigl, an independent
+double-precision local-global iteration (SpokesAndRims.step) and the same
+with libigl's single-precision rotation fits, each started at our shape.
 
     python3 bench/peer_igl_arap.py --out DIR [--history-iterations N]
 
@@ -19,6 +22,7 @@ import time
 import igl
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 
 
 def load(base, name, dtype, cols):
@@ -33,26 +37,79 @@ def closest_rotations(M):
     return U @ Vt
 
 
-def sr_energy(V, F, U):
-    """Spokes-and-rims energy (Chao et al. 2010) with optimal per-vertex
-    rotations: every triangle edge, weighted by cot(opposite)/2, in the cells
-    of the triangle's three corners."""
-    edges = [(1, 2), (2, 0), (0, 1)]
-    e = np.stack([V[F[:, a]] - V[F[:, b]] for a, b in edges], axis=1)  # F x 3 x 3
-    d = np.stack([U[F[:, a]] - U[F[:, b]] for a, b in edges], axis=1)
-    w = np.empty((F.shape[0], 3))
-    for k, (a, b) in enumerate(edges):
-        u, v = V[F[:, a]] - V[F[:, k]], V[F[:, b]] - V[F[:, k]]
-        w[:, k] = 0.5 * np.einsum("ij,ij->i", u, v) / np.linalg.norm(np.cross(u, v), axis=1)
-    Mf = np.einsum("fk,fki,fkj->fij", w, d, e).reshape(-1, 9)
-    n = V.shape[0]
-    inc = sp.csr_matrix((np.ones(F.size), (F.ravel(), np.repeat(np.arange(F.shape[0]), 3))), shape=(n, F.shape[0]))
-    R = closest_rotations(np.asarray(inc @ Mf).reshape(n, 3, 3))
-    E = 0.0
-    for m in range(3):
-        Re = np.einsum("fij,fkj->fki", R[F[:, m]], e)
-        E += float(np.sum(w * np.sum((d - Re) ** 2, axis=2)))
-    return E
+def igl_single_precision_rotations(M):
+    """libigl's fit_rotations(S, single_precision=True) on per-cell covariances
+    M (n x 3 x 3), normalised by the largest entry as igl::arap_solve does.
+    Its S interleaves the cells (row i * n + r is row i of cell r) and it
+    returns the transposes side by side."""
+    n = M.shape[0]
+    S = np.ascontiguousarray(M.transpose(1, 0, 2).reshape(3 * n, 3))
+    R = igl.fit_rotations(S / np.abs(S).max(), True)
+    return R.reshape(3, n, 3).transpose(1, 2, 0)
+
+
+class SpokesAndRims:
+    """The spokes-and-rims energy (Chao et al. 2010) of rest mesh V, F,
+    written independently of both libraries: every triangle edge, weighted by
+    cot(opposite)/2, in the cells of the triangle's three corners, with
+    optimal per-vertex rotations. step() is one double-precision
+    local-global iteration on it (L = 3 x cotangent Laplacian), a reference
+    for which shape is the energy's fixed point."""
+
+    EDGES = [(1, 2), (2, 0), (0, 1)]  # edge k is opposite corner k
+
+    def __init__(self, V, F):
+        self.V, self.F, self.n = V, F, V.shape[0]
+        self.e = np.stack([V[F[:, a]] - V[F[:, b]] for a, b in self.EDGES], axis=1)  # F x 3 x 3
+        self.w = np.empty((F.shape[0], 3))
+        for k, (a, b) in enumerate(self.EDGES):
+            u, v = V[F[:, a]] - V[F[:, k]], V[F[:, b]] - V[F[:, k]]
+            self.w[:, k] = 0.5 * np.einsum("ij,ij->i", u, v) / np.linalg.norm(np.cross(u, v), axis=1)
+        self.inc = sp.csr_matrix((np.ones(F.size), (F.ravel(), np.repeat(np.arange(F.shape[0]), 3))),
+                                 shape=(self.n, F.shape[0]))
+
+    def differences(self, U):
+        return np.stack([U[self.F[:, a]] - U[self.F[:, b]] for a, b in self.EDGES], axis=1)
+
+    def rotations(self, U, fit=closest_rotations):
+        Mf = np.einsum("fk,fki,fkj->fij", self.w, self.differences(U), self.e).reshape(-1, 9)
+        return fit(np.asarray(self.inc @ Mf).reshape(self.n, 3, 3))
+
+    def energy(self, U):
+        d, R = self.differences(U), self.rotations(U)
+        E = 0.0
+        for m in range(3):
+            Re = np.einsum("fij,fkj->fki", R[self.F[:, m]], self.e)
+            E += float(np.sum(self.w * np.sum((d - Re) ** 2, axis=2)))
+        return E
+
+    def prepare_steps(self, handles, targets):
+        rows, cols, vals = [], [], []
+        for k, (a, b) in enumerate(self.EDGES):
+            for p, q, sign in [(a, a, 1), (b, b, 1), (a, b, -1), (b, a, -1)]:
+                rows.append(self.F[:, p]), cols.append(self.F[:, q]), vals.append(3 * sign * self.w[:, k])
+        L = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(self.n, self.n))
+        free = np.ones(self.n, bool)
+        free[handles] = False
+        self.free, self.handles, self.targets = np.where(free)[0], handles, targets
+        self.bfix = L[self.free][:, handles] @ targets
+        self.factor = spl.splu(L[self.free][:, self.free].tocsc())
+
+    def step(self, U, fit=closest_rotations):
+        R = self.rotations(U, fit)
+        Rt = R[self.F[:, 0]] + R[self.F[:, 1]] + R[self.F[:, 2]]
+        B = np.zeros((self.n, 3))
+        for k, (a, b) in enumerate(self.EDGES):
+            r = self.w[:, k, None] * np.einsum("fij,fj->fi", Rt, self.e[:, k])
+            np.add.at(B, self.F[:, a], r)
+            np.add.at(B, self.F[:, b], -r)
+        Un = U.copy()
+        Un[self.handles] = self.targets
+        Un[self.free] = self.factor.solve(B[self.free] - self.bfix)
+        return Un
+
+
+PROBE = 2000  # iterations of the fixed-point probe from our converged shape
 
 
 def main():
@@ -71,7 +128,9 @@ def main():
     rw, hw = csv.writer(res), csv.writer(his)
     rw.writerow(["mesh", "vertices", "precompute_s", "iteration_s", "K", "energy_after_K_igl", "energy_after_K_ours",
                  "converged_iterations", "converged_max_diff_over_diag", "igl_moved_last_half_over_diag",
-                 "energy_converged_igl", "energy_converged_ours"])
+                 "energy_converged_igl", "energy_converged_ours", "igl_from_ours_moved_over_diag",
+                 "igl_from_ours_first_energy_rise", "reference_from_ours_moved_over_diag",
+                 "reference_single_rotations_moved_over_diag"])
     hw.writerow(["mesh", "vertices", "iteration", "time_s", "energy"])
     with open(os.path.join(args.out, "arap_scenes.csv")) as f:
         scenes = list(csv.DictReader(f))
@@ -84,6 +143,7 @@ def main():
         UK = load(base, "UK", np.float64, 3)
         K = int(s["K"])
         n = V.shape[0]
+        terms = SpokesAndRims(V, F)
 
         # Medians over as many repeats as bench_arap takes for this size.
         reps = 5 if n <= 200000 else 1
@@ -100,12 +160,13 @@ def main():
             U = igl.arap_solve(P, data, V)
             its.append((time.perf_counter() - t0) / K)
         pre, it = float(np.median(pres)), float(np.median(its))
-        e_igl, e_ours = sr_energy(V, F, U), sr_energy(V, F, UK)
+        e_igl, e_ours = terms.energy(U), terms.energy(UK)
 
         conv_iters = int(s["converged_iterations"])
         # Converged shapes: libigl runs the bench's count in two halves, so
         # that it also says how far its own shape still moved in the second.
         diff = moved = ec_igl = ec_ours = float("nan")
+        probe_moved = probe_rise = ref_moved = ref_single_moved = float("nan")
         if conv_iters > 0:
             data.max_iter = conv_iters // 2
             U_half = igl.arap_solve(P, data, V)
@@ -114,13 +175,32 @@ def main():
             diag = np.linalg.norm(V.max(axis=0) - V.min(axis=0))
             diff = float(np.abs(Uc - ours).max() / diag)
             moved = float(np.abs(Uc - U_half).max() / diag)
-            ec_igl, ec_ours = sr_energy(V, F, Uc), sr_energy(V, F, ours)
+            ec_igl, ec_ours = terms.energy(Uc), terms.energy(ours)
+            # Whose fixed point is the energy's minimum: PROBE iterations from
+            # our converged shape by libigl, by the reference local-global, and
+            # by the reference with libigl's single-precision rotation fits.
+            data.max_iter = 1
+            U1 = igl.arap_solve(P, data, ours)
+            probe_rise = terms.energy(U1) - ec_ours
+            data.max_iter = PROBE - 1
+            probe_moved = float(np.abs(igl.arap_solve(P, data, U1) - ours).max() / diag)
+            terms.prepare_steps(b, P)
+            ref, ref_single = ours, ours
+            for _ in range(PROBE):
+                ref = terms.step(ref)
+                ref_single = terms.step(ref_single, igl_single_precision_rotations)
+            ref_moved = float(np.abs(ref - ours).max() / diag)
+            ref_single_moved = float(np.abs(ref_single - ours).max() / diag)
         rw.writerow([s["name"].split("_")[0], n, pre, it, K, e_igl, e_ours, conv_iters, diff, moved, repr(ec_igl),
-                     repr(ec_ours)])
+                     repr(ec_ours), probe_moved, probe_rise, ref_moved, ref_single_moved])
         res.flush()
         print(f"{s['name']}: libigl precompute {pre:.4f} s, {1e3 * it:.3f} ms/iteration; energy after {K}: "
               f"libigl {e_igl:.6g}, ours {e_ours:.6g}; converged diff/diag {diff:.2e} (libigl moved {moved:.2e} "
               f"in its last {conv_iters // 2}), energy libigl {ec_igl:.15g}, ours {ec_ours:.15g}", flush=True)
+        if conv_iters > 0:
+            print(f"  from our converged shape, {PROBE} iterations: libigl moves {probe_moved:.2e} of the diagonal "
+                  f"(its first raises the energy by {probe_rise:.3e}), the reference {ref_moved:.2e}, the reference "
+                  f"with libigl's single-precision rotations {ref_single_moved:.2e}", flush=True)
 
         # Energy against wall time: one iteration per call, continuing from U.
         hn = args.history_iterations or (200 if n <= 20000 else 30 if n <= 200000 else 5)
@@ -130,7 +210,7 @@ def main():
             t0 = time.perf_counter()
             U = igl.arap_solve(P, data, U)
             t += time.perf_counter() - t0
-            hw.writerow([s["name"].split("_")[0], n, i + 1, t, sr_energy(V, F, U)])
+            hw.writerow([s["name"].split("_")[0], n, i + 1, t, terms.energy(U)])
         his.flush()
 
 
