@@ -5,6 +5,7 @@
 // working; solve returns a finite U or an error with U bit-for-bit unchanged.
 #include <deform/arap.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -22,6 +23,29 @@ void solve_square(deform::ArapSolver<double, 3>& solver, bool expect_ok) {
   const Eigen::MatrixXd targets = U.topRows(2);
   const deform::ArapResult r = solver.solve(targets, U);
   if (expect_ok) FUZZ_CHECK(r.status.ok() && U.allFinite());
+}
+
+// The size of the terms that the energy sums: over every edge of every
+// non-degenerate simplex, |w| (|u_a - u_b|^2 + |v_a - v_b|^2), each term of
+// the energy being at most twice that times its weight's multiplicity. With
+// weights of both signs the terms cancel, and the energy can be far smaller
+// than they are (a runaway solve on slivers reached 1e-7 of them), so its
+// rounding is a few eps of this sum, not of the energy.
+double term_size(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& U,
+                 const deform::ArapOptions& options) {
+  const int nv = static_cast<int>(F.cols());
+  double size = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    Eigen::Vector3d p[4];
+    for (int c = 0; c < nv; ++c) p[c] = V.row(F(f, c)).transpose();
+    double w[6];
+    if (!deform::detail::simplex_cotangent_weights<3>(nv, p, options.degenerate_tolerance, w)) continue;
+    for (int e = 0; e < deform::detail::simplex_edge_count(nv); ++e) {
+      const int a = F(f, deform::detail::simplex_edge(nv, e)[0]), b = F(f, deform::detail::simplex_edge(nv, e)[1]);
+      size += std::abs(w[e]) * ((U.row(a) - U.row(b)).squaredNorm() + (V.row(a) - V.row(b)).squaredNorm());
+    }
+  }
+  return size;
 }
 
 }  // namespace
@@ -70,23 +94,33 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const deform::ArapResult r = solver.solve(targets, U);
   if (r.status.ok()) {
     FUZZ_CHECK(U.allFinite());
-    // Monotone up to rounding: energies near zero carry cancellation error of
-    // the order of eps times the problem's scale, and an ill-conditioned
-    // system (slivers with negative weights) amplifies it by 1 / rcond.
-    // The energy is a difference of terms of size |L| |U|^2, which can be far
-    // larger than itself: with weights of both signs a solve can run off to
-    // |U| ~ 1e8 to 1e11, where rounding reaches 1e-9 to 1e-6 of the energy
-    // (corpus regress_energy_cancellation*.bin: two summation orders of one
-    // U differ by 1e-9 in the first). |L| is not known here; 64 eps /
-    // rcond, which grows with the spread of the weights, times |U|^2 stands
-    // in for that term's rounding.
+    // Monotone up to rounding. Energies near zero carry cancellation error
+    // of the order of eps times the problem's scale, and an ill-conditioned
+    // system (slivers with negative weights) amplifies the solve's error by
+    // 1 / rcond (64 eps / rcond times |U|^2 stands in for |L| |U|^2 there).
+    // The energy is a sum of terms that can be far larger than itself:
+    // 16 eps times their size (term_size) at both iterates bounds that
+    // rounding. The iterates come from solving again with fewer iterations,
+    // which must repeat the history exactly.
     const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
     const double rounding = 64 * 2.2e-16 / std::max(solver.rcond(), 1e-300);
     const double relative = 1e-9 + rounding;
     const double size = U.squaredNorm();
+    std::vector<double> terms(r.energy_history.size());
+    deform::ArapOptions prefix = options;
+    for (size_t i = 0; i < r.energy_history.size(); ++i) {
+      prefix.max_iterations = static_cast<int>(i + 1);
+      deform::ArapSolver<double, 3> again;
+      again.compute(V, F, handles, prefix);
+      Eigen::MatrixXd Ui = V;
+      const deform::ArapResult ri = again.solve(targets, Ui);
+      FUZZ_CHECK(ri.status.ok() && ri.energy_history.size() == i + 1 && ri.energy == r.energy_history[i]);
+      terms[i] = term_size(V, F, Ui, options);
+    }
     for (size_t i = 1; i < r.energy_history.size(); ++i)
       FUZZ_CHECK(r.energy_history[i] <= r.energy_history[i - 1] + relative * std::abs(r.energy_history[i - 1]) +
-                                             rounding * size + 1e-12 * scale);
+                                             rounding * size + 1e-12 * scale +
+                                             16 * 2.2e-16 * std::max(terms[i - 1], terms[i]));
   } else {
     FUZZ_CHECK(!r.status.message().empty());
     FUZZ_CHECK(U.cwiseEqual(before).count() == U.size() || !before.allFinite());

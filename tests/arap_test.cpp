@@ -230,3 +230,68 @@ TEST_CASE("ARAP plain steps report the energy of the returned positions") {
       CHECK(std::abs(r.energy - solver.energy(U)) <= 1e-11 * r.initial_energy);
     }
 }
+
+// The energy is a difference of terms that grow with |U|^2; taken about a
+// point of the shape (detail::laplacian_row_quadratic) it must not depend on
+// where the mesh sits. Taken about the origin, a rest pose 1e5 away read
+// 1.6e-3 instead of 0 and the bent grid's energy 14% too high, and at 1e7 the
+// history rose.
+TEST_CASE("ARAP energies do not depend on where the mesh sits") {
+  Eigen::MatrixXd V0;
+  Eigen::MatrixXi F;
+  deform::mesh::make_grid(40, 10, 4.0, 1.0, V0, F, {0.2, 0.1, 1});
+  const auto h = arap_test::ends(V0, 1e-9, 4.0 - 1e-9);
+  const Eigen::MatrixXd P0 = arap_test::targets(V0, h, 1e-9, 0.5, 0.8, 4.0);
+  for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
+    for (auto acceleration : {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs}) {
+      ArapOptions o;
+      o.energy = energy;
+      o.acceleration = acceleration;
+      o.max_iterations = 40;
+      o.tolerance = 0;
+      double reference = 0;
+      for (double offset : {0.0, 1e5, 1e7}) {
+        CAPTURE(static_cast<int>(energy), static_cast<int>(acceleration), offset);
+        const Eigen::MatrixXd V = V0.array() + offset, P = P0.array() + offset;
+        ArapSolver<double, 3> solver;
+        Eigen::MatrixXd U;
+        const deform::ArapResult r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
+        if (offset == 0) reference = r.energy;
+        CHECK(std::abs(solver.energy(V)) <= 1e-12 * r.initial_energy);
+        CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+        // L-BFGS's line searches make its path sensitive: 2e-8 apart at 1e5.
+        CHECK(r.energy == Approx(reference).epsilon(1e-7));
+        // U itself is rounded to eps |offset| when written out.
+        CHECK(solver.energy(U) == Approx(r.energy).epsilon(offset < 1e6 ? 1e-9 : 1e-7));
+      }
+    }
+}
+
+// solve() iterates on positions less the initial guess's centroid, so a float
+// solver keeps its precision on a mesh far from the origin: at 1e5 a float
+// position by itself is only good to 4e-3.
+TEST_CASE("ARAP in float solves a mesh far from the origin as well as near it") {
+  Eigen::MatrixXd V0;
+  Eigen::MatrixXi F;
+  deform::mesh::make_grid(40, 10, 4.0, 1.0, V0, F, {0.2, 0.1, 1});
+  const auto h = arap_test::ends(V0, 1e-9, 4.0 - 1e-9);
+  const Eigen::MatrixXd P0 = arap_test::targets(V0, h, 1e-9, 0.5, 0.8, 4.0);
+  ArapOptions o;
+  o.acceleration = deform::ArapAcceleration::None;
+  o.max_iterations = 40;
+  o.tolerance = 0;
+  ArapSolver<double, 3> reference;
+  Eigen::MatrixXd U0;
+  const deform::ArapResult r0 = arap_test::compute_and_solve(reference, V0, F, h, P0, o, U0);
+  for (double offset : {0.0, 1e5}) {
+    CAPTURE(offset);
+    const Eigen::MatrixXd V = V0.array() + offset, P = P0.array() + offset;
+    ArapSolver<float, 3> solver;
+    REQUIRE(solver.compute(V, F, h, o).info().ok());
+    Eigen::MatrixXd U = V;
+    const deform::ArapResult r = solver.solve(P, U);
+    REQUIRE(r.status.ok());
+    CHECK(((U.array() - offset).matrix() - U0).cwiseAbs().maxCoeff() < 1e-4);
+    CHECK(r.energy == Approx(r0.energy).epsilon(1e-3));
+  }
+}

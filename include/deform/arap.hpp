@@ -249,8 +249,10 @@ class ArapSolver {
     detail::guarded([&] {  // out of memory: NaN
       const auto& op = model_.op;
       std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
-      for (int i = 0; i < op.n; ++i)
-        for (int d = 0; d < Dim; ++d) x[i * Dim + d] = static_cast<Scalar>(U(model_.act2glob[i], d));
+      for (int i = 0; i < op.n; ++i)  // about the first row, as solve() iterates (translations keep the energy)
+        for (int d = 0; d < Dim; ++d)
+          x[i * Dim + d] = static_cast<Scalar>(static_cast<double>(U(model_.act2glob[i], d)) -
+                                               static_cast<double>(U(model_.act2glob[0], d)));
       detail::WarmRotations<Scalar, Dim> warm;
       warm.reset(static_cast<std::size_t>(op.n_cells));
       e = evaluate(x.data(), warm, nullptr, nullptr);
@@ -803,15 +805,20 @@ class ArapSolver {
     if (!B) grad = nullptr;
     solved = solved && B && !grad && std::is_same_v<Scalar, double>;
     const unsigned char* free = m.free.data();
+    // The quadratic term is taken about a point of x (see
+    // detail::laplacian_row_quadratic), so that a shape far from the origin
+    // does not add rounding to the energy.
+    double origin[Dim] = {};
+    for (int d = 0; d < Dim && op.n > 0; ++d) origin[d] = static_cast<double>(x[d]);
     // Rows [i0, i1) before the local step: B = 0, and with `solved`, the
-    // free rows' x.(L x) + x.bfix = x.B.
+    // free rows' (x - o).(L x) + (x - o).bfix = (x - o).B.
     auto start_rows = [&](int i0, int i1) {
       double q = 0;
       if (!B) return q;
       if (solved)
         for (int i = i0; i < i1; ++i) {  // row by row, branch-free: it vectorizes
           double xb = 0;
-          for (int d = 0; d < Dim; ++d) xb += static_cast<double>(x[i * Dim + d]) * B[std::size_t(i) * Dim + d];
+          for (int d = 0; d < Dim; ++d) xb += (static_cast<double>(x[i * Dim + d]) - origin[d]) * B[std::size_t(i) * Dim + d];
           q += free[i] ? xb : 0.0;
         }
       std::fill(B + std::size_t(i0) * Dim, B + std::size_t(i1) * Dim, 0.0);
@@ -822,7 +829,7 @@ class ArapSolver {
     auto finish_rows = [&](int i0, int i1) {
       double q = 0;
       if (!solved && !op.cells_are_rows)  // u.(L U) row by row: the local step adds it for vertex cells only
-        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i, grad);
+        for (int i = i0; i < i1; ++i) q += detail::laplacian_row_quadratic(op, x, i, origin, grad);
       if (!B) return q;
       if (grad)
         for (std::size_t id = std::size_t(i0) * Dim; id < std::size_t(i1) * Dim; ++id)
@@ -834,9 +841,9 @@ class ArapSolver {
         for (int d = 0; d < Dim; ++d) B[std::size_t(i) * Dim + d] += v[d];
         if (!solved) continue;
         if (free[i]) {
-          for (int d = 0; d < Dim; ++d) q -= static_cast<double>(x[i * Dim + d]) * v[d];
+          for (int d = 0; d < Dim; ++d) q -= (static_cast<double>(x[i * Dim + d]) - origin[d]) * v[d];
         } else {
-          q += detail::laplacian_row_quadratic(op, x, i);
+          q += detail::laplacian_row_quadratic(op, x, i, origin);
         }
       }
       return q;
@@ -863,7 +870,7 @@ class ArapSolver {
 #pragma omp barrier
         }
         e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), fit,
-                                                  free, out, rows, grad);
+                                                  free, out, rows, origin, grad);
         if (B) {
           ws->rows[t] = out.written;
 #pragma omp barrier
@@ -886,7 +893,7 @@ class ArapSolver {
     e = start_rows(0, op.n);
     detail::RhsTarget out;
     out.B = B;
-    e += detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, fit, free, out, rows, grad);
+    e += detail::arap_local_step<Scalar, Dim>(op, x, 0, op.n_cells, fit, free, out, rows, origin, grad);
     e += finish_rows(0, op.n);
     return e + op.rest_energy;
   }
@@ -957,20 +964,32 @@ class ArapSolver {
           return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
     const auto& op = m.op;
     const int n = op.n;
+    // The iteration runs on positions less `origin`, the initial guess's
+    // centroid: every step is unchanged by a translation, but the global
+    // step's residual and the energy's rounding grow with |x|, and a float
+    // x would keep little of a mesh far from the origin.
+    double origin[Dim] = {};
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < Dim; ++d) {
+        const double u = static_cast<double>(U(m.act2glob[i], d));
+        if (!std::isfinite(u))
+          return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
+                                       ") is not finite");
+        origin[d] += u / n;
+      }
     // Initial guess from U; handles at their targets. The other fixed rows
     // (the ROI's boundary) stay where U has them.
-    for (int i = 0; i < n; ++i) {
-      const int v = m.act2glob[i];
+    auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };
+    for (int i = 0; i < n; ++i)
       for (int d = 0; d < Dim; ++d) {
-        const Scalar u = static_cast<Scalar>(U(v, d));
-        if (!std::isfinite(static_cast<double>(u)))
-          return Status::invalid_input("ARAP: initial guess U(" + to_string(v) + ", " + to_string(d) + ") is not finite");
-        m.x[i * Dim + d] = u;
+        m.x[i * Dim + d] = internal(static_cast<double>(U(m.act2glob[i], d)), d);
+        if (!std::isfinite(static_cast<double>(m.x[i * Dim + d])))  // a float Scalar's range
+          return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
+                                       ") is out of range");
       }
-    }
     for (Eigen::Index h = 0; h < nh; ++h)
       if (m.handle_act[h] >= 0)
-        for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = static_cast<Scalar>(P(h, d));
+        for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = internal(static_cast<double>(P(h, d)), d);
     // bfix, on the rows it touches: fixed rows' positions, and free rows
     // next to fixed ones -L_fixed x_fixed (capacity reserved by compute()).
     m.bfix_rows.clear();
@@ -1014,7 +1033,7 @@ class ArapSolver {
         const int a = m.handle_act[h];
         if (a < 0) continue;
         for (int d = 0; d < Dim; ++d) {
-          const Scalar u = static_cast<Scalar>(U(m.handles[h], d));
+          const Scalar u = internal(static_cast<double>(U(m.handles[h], d)), d);
           finite = finite && std::isfinite(static_cast<double>(u));
           guess_start = guess_start || u != m.x[a * Dim + d];
           m.g[a * Dim + d] = u;
@@ -1076,7 +1095,8 @@ class ArapSolver {
     // Commit.
     for (int i = 0; i < n; ++i)
       if (m.free[i])
-        for (int d = 0; d < Dim; ++d) U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(m.x[i * Dim + d]);
+        for (int d = 0; d < Dim; ++d)
+          U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
     for (Eigen::Index h = 0; h < nh; ++h)
       for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
     return Status::Ok();

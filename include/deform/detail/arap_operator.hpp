@@ -201,25 +201,33 @@ void build_arap_cells(CellModel model, const int* S, std::size_t ns, int nv, con
   if constexpr (!std::is_same_v<Scalar, double>)
     for (std::size_t t = 0; t < wide.size(); ++t) op.lane_coef[t] = static_cast<Scalar>(wide[t]);
 
+  // tr(V^T L V) about V's first row, as laplacian_row_quadratic does.
   op.rest_energy = 0;
   for (int i = 0; i < n; ++i) {
+    const Vec vi = Eigen::Map<const Vec>(V + i * Dim);
     Vec Lv = Vec::Zero();
-    for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s) Lv += op.L_val[s] * Eigen::Map<const Vec>(V + op.L.idx[s] * Dim);
-    op.rest_energy += Eigen::Map<const Vec>(V + i * Dim).dot(Lv);
+    for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s)
+      if (op.L.idx[s] != i) Lv += op.L_val[s] * (Eigen::Map<const Vec>(V + op.L.idx[s] * Dim) - vi);
+    op.rest_energy += (vi - Eigen::Map<const Vec>(V)).dot(Lv);
   }
 }
 
-/// Row i's share of the quadratic term: u_i . (L U)_i (U: n by Dim, row-major).
-/// LU, if given (n by Dim, row-major), receives (L U)_i.
+/// Row i's share of the quadratic term tr(U^T L U): (u_i - o).(L U)_i with
+/// (L U)_i = sum_j L_ij (u_j - u_i). The rows of L sum to 0, so over all rows
+/// both are exact rewrites of u_i.(L U)_i, and their rounding does not grow
+/// with U's distance from the origin (o: Dim coordinates near U). U: n by
+/// Dim, row-major. LU, if given (n by Dim, row-major), receives (L U)_i.
 template <class Scalar, int Dim>
-double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int i, double* LU = nullptr) {
+double laplacian_row_quadratic(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int i, const double* origin,
+                               double* LU = nullptr) {
   using Vec = Eigen::Matrix<Scalar, Dim, 1>;
   using VecD = Eigen::Matrix<double, Dim, 1>;
+  const VecD ui = Eigen::Map<const Vec>(U + i * Dim).template cast<double>();
   VecD Lu = VecD::Zero();
   for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1]; ++s)
-    Lu += op.L_val[s] * Eigen::Map<const Vec>(U + op.L.idx[s] * Dim).template cast<double>();
+    if (op.L.idx[s] != i) Lu += op.L_val[s] * (Eigen::Map<const Vec>(U + op.L.idx[s] * Dim).template cast<double>() - ui);
   if (LU) Eigen::Map<VecD>(LU + static_cast<std::size_t>(i) * Dim) = Lu;
-  return Eigen::Map<const Vec>(U + i * Dim).template cast<double>().dot(Lu);
+  return (ui - Eigen::Map<const VecD>(origin)).dot(Lu);
 }
 
 /// Each cell's last rotation, where its next warm-started fit begins (Dim 3:
@@ -292,12 +300,15 @@ RowRange cell_rows(const ArapOperator<Scalar, Dim>& op, int k0, int k1) {
 /// cells only), u.(L U) of the cells' rows is added to the result, and LU,
 /// if given, receives L U there (n by Dim, row-major; the gradient's first
 /// term). fit(M, R, first, count) fits the rotations of cells [first,
-/// first + count), M and R holding those cells only. Returns this range's
+/// first + count), M and R holding those cells only. origin: Dim
+/// coordinates near U, where the quadratic term is taken from (see
+/// laplacian_row_quadratic). Returns this range's
 /// share of E - rest_energy less the quadratic term u.(L U) (unless `rows`),
 /// that is -2 sum_k <R_k, M_k> (= -2 u.b).
 template <class Scalar, int Dim, class Fit>
 double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int k0, int k1,
-                       Fit&& fit, const unsigned char* free, RhsTarget& out, bool rows, double* LU = nullptr) {
+                       Fit&& fit, const unsigned char* free, RhsTarget& out, bool rows, const double* origin,
+                       double* LU = nullptr) {
   constexpr int W = ArapOperator<Scalar, Dim>::kLanes;
   constexpr int kChunk = 16 * W;  // 128 cells' coefficients: a few KiB, stay in L1/L2 between the two loops
   // The chunk's covariances and rotations: needed only until its right-hand
@@ -348,7 +359,7 @@ double arap_local_step(const ArapOperator<Scalar, Dim>& op, const Scalar* U, int
         if constexpr (decltype(rows_too)::value) {
           for (int a = 0; a < Dim; ++a) {
             if (LU) LU[static_cast<std::size_t>(k) * Dim + a] = lu[a][l];
-            quadratic += static_cast<double>(ua[a][l]) * lu[a][l];
+            quadratic += (static_cast<double>(ua[a][l]) - origin[a]) * lu[a][l];
           }
         }
       }
