@@ -267,9 +267,10 @@ TEST_CASE("ARAP energies do not depend on where the mesh sits") {
     }
 }
 
-// solve() iterates on positions less the initial guess's centroid, so a float
-// solver keeps its precision on a mesh far from the origin: at 1e5 a float
-// position by itself is only good to 4e-3.
+// solve() iterates on positions less the fixed rows' centroid, so a float
+// solver keeps its precision on a mesh far from the origin, or with handles
+// dragged far from the guess (at 1e5 a float position by itself is only
+// good to 4e-3): it matches the double solver on the same scene.
 TEST_CASE("ARAP in float solves a mesh far from the origin as well as near it") {
   Eigen::MatrixXd V0;
   Eigen::MatrixXi F;
@@ -280,18 +281,19 @@ TEST_CASE("ARAP in float solves a mesh far from the origin as well as near it") 
   o.acceleration = deform::ArapAcceleration::None;
   o.max_iterations = 40;
   o.tolerance = 0;
-  ArapSolver<double, 3> reference;
-  Eigen::MatrixXd U0;
-  const deform::ArapResult r0 = arap_test::compute_and_solve(reference, V0, F, h, P0, o, U0);
-  for (double offset : {0.0, 1e5}) {
-    CAPTURE(offset);
-    const Eigen::MatrixXd V = V0.array() + offset, P = P0.array() + offset;
+  // (mesh and guess, targets) offsets.
+  for (auto [mesh_offset, target_offset] : {std::pair{0.0, 0.0}, {1e5, 1e5}, {0.0, 1e5}}) {
+    CAPTURE(mesh_offset, target_offset);
+    const Eigen::MatrixXd V = V0.array() + mesh_offset, P = P0.array() + target_offset;
+    ArapSolver<double, 3> reference;
+    Eigen::MatrixXd Ud;
+    const deform::ArapResult rd = arap_test::compute_and_solve(reference, V, F, h, P, o, Ud);
     ArapSolver<float, 3> solver;
     REQUIRE(solver.compute(V, F, h, o).info().ok());
     Eigen::MatrixXd U = V;
     const deform::ArapResult r = solver.solve(P, U);
     REQUIRE(r.status.ok());
-    CHECK(((U.array() - offset).matrix() - U0).cwiseAbs().maxCoeff() < 1e-4);
-    CHECK(r.energy == Approx(r0.energy).epsilon(1e-3));
+    CHECK((U - Ud).cwiseAbs().maxCoeff() < 1e-4);
+    CHECK(r.energy == Approx(rd.energy).epsilon(1e-3));
   }
 }

@@ -964,19 +964,30 @@ class ArapSolver {
           return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
     const auto& op = m.op;
     const int n = op.n;
-    // The iteration runs on positions less `origin`, the initial guess's
-    // centroid: every step is unchanged by a translation, but the global
-    // step's residual and the energy's rounding grow with |x|, and a float
-    // x would keep little of a mesh far from the origin.
+    // The iteration runs on positions less `origin`, the centroid of the
+    // fixed rows (handles at their targets, the ROI's boundary where U has
+    // it), which the result is anchored to: every step is unchanged by a
+    // translation, but the global step's residual and the energy's rounding
+    // grow with |x|, and a float x would keep little of a mesh far from the
+    // origin.
     double origin[Dim] = {};
+    int n_fixed = 0;
     for (int i = 0; i < n; ++i)
-      for (int d = 0; d < Dim; ++d) {
-        const double u = static_cast<double>(U(m.act2glob[i], d));
-        if (!std::isfinite(u))
+      for (int d = 0; d < Dim; ++d)
+        if (!std::isfinite(static_cast<double>(U(m.act2glob[i], d))))
           return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
                                        ") is not finite");
-        origin[d] += u / n;
+    for (Eigen::Index h = 0; h < nh; ++h)
+      if (m.handle_act[h] >= 0) {
+        ++n_fixed;
+        for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(P(h, d));
       }
+    for (int i = 0; i < n; ++i)
+      if (!m.free[i] && m.handle_of[m.act2glob[i]] < 0) {
+        ++n_fixed;
+        for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(U(m.act2glob[i], d));
+      }
+    for (int d = 0; d < Dim && n_fixed > 0; ++d) origin[d] /= n_fixed;
     // Initial guess from U; handles at their targets. The other fixed rows
     // (the ROI's boundary) stay where U has them.
     auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };
