@@ -434,3 +434,48 @@ TEST_CASE("lattice fast summation matches the cluster-list path", "[shape_matchi
   CHECK_FALSE(c.uses_fast_summation());
   CHECK(c.step(1.0 / 60).status.ok());
 }
+
+namespace {
+
+// A box at rest, no gravity, `offset` from the origin: largest distance from
+// the rest positions and largest speed after 20 steps, and the elastic
+// energy at the end; every integrator and summation path.
+template <class Scalar>
+void check_rest_far_away(double offset, double drift_tol, double energy_tol) {
+  using Sim = deform::ShapeMatching<Scalar, 3>;
+  const double h = 0.125;
+  const Eigen::MatrixXd X = (box_points(6, 5, 4, h).array() + offset).matrix();
+  const int n = static_cast<int>(X.rows());
+  std::vector<std::vector<int>> cl;
+  REQUIRE(deform::lattice_clusters(X, h, 1, cl).ok());
+  for (auto integrator : {deform::ShapeMatchingIntegrator::Explicit, deform::ShapeMatchingIntegrator::Implicit})
+    for (auto mode : {deform::ShapeMatchingMode::Rigid, deform::ShapeMatchingMode::Linear})
+      for (bool lattice : {false, true}) {
+        INFO("offset " << offset << " integrator " << int(integrator) << " mode " << int(mode) << " lattice " << lattice);
+        ShapeMatchingOptions o = free_flight();
+        o.integrator = integrator;
+        o.mode = mode;
+        o.stiffness = integrator == deform::ShapeMatchingIntegrator::Explicit ? 0.6 : 1e4;
+        Sim s;
+        if (lattice) s.compute_lattice(X, Eigen::VectorXd::Ones(n), h, 1, o);
+        else s.compute(X, Eigen::VectorXd::Ones(n), cl, o);
+        REQUIRE(s.info().ok());
+        REQUIRE(s.uses_fast_summation() == lattice);
+        for (int t = 0; t < 20; ++t) REQUIRE(s.step(1.0 / 60).status.ok());
+        CHECK((s.positions() - s.rest_positions()).cwiseAbs().maxCoeff() <= drift_tol);
+        CHECK(s.velocities().cwiseAbs().maxCoeff() <= 60 * drift_tol);
+        CHECK(s.elastic_energy() <= energy_tol);
+      }
+}
+
+}  // namespace
+
+// Centroids summed in absolute coordinates differ from those of the step by
+// eps |x|, the rows of the implicit matrix summed to eps, not 0, and its
+// solve ran on absolute positions: a float box at rest 1e5 away drifted 0.3
+// to 6 in 20 steps and read elastic energies of 0.03 to 3.6e3, and a double
+// one 1e7 away drifted 4e-7 (explicit) and 1.4e-6 (implicit).
+TEST_CASE("a body at rest far from the origin stays at rest", "[shape_matching]") {
+  check_rest_far_away<float>(1e5, 8e-3, 1e-6);  // 8e-3: one float step at 1e5
+  check_rest_far_away<double>(1e7, 1e-8, 1e-12);
+}

@@ -320,9 +320,10 @@ class ShapeMatching {
   double elastic_energy(double k = -1) const {
     double e = 0;
     for (int c = 0; c < num_clusters(); ++c) {
+      const Vec ref = x_.row(member_[offset_[c]]).transpose();  // as fit_clusters(): less rounding far from the origin
       Vec cm = Vec::Zero();
-      for (int j = offset_[c]; j < offset_[c + 1]; ++j) cm += w_[member_[j]] * x_.row(member_[j]).transpose();
-      cm /= W_[c];
+      for (int j = offset_[c]; j < offset_[c + 1]; ++j) cm += w_[member_[j]] * (x_.row(member_[j]).transpose() - ref);
+      cm = ref + cm / W_[c];
       Mat A = Mat::Zero();
       for (int j = offset_[c]; j < offset_[c + 1]; ++j)
         A += w_[member_[j]] * (x_.row(member_[j]).transpose() - cm) * q_[j].transpose();
@@ -478,14 +479,19 @@ class ShapeMatching {
     const bool quad = options.mode == ShapeMatchingMode::Quadratic;
     if (quad) t.qq_.resize(total), t.Aqq_quad_inv_.resize(C), t.quad_ok_.assign(static_cast<size_t>(C), 0);
     for (int c = 0; c < C; ++c) {
+      // The centroid as fit_clusters() takes it, relative to the first
+      // member: at rest both give the same bits, so the goals are the rest
+      // positions wherever the body sits (an absolute sum differs by eps |x0|,
+      // and a body at rest 1e3 away drifted in float).
       Scalar W = 0;
+      const Vec ref = t.x0_.row(t.member_[t.offset_[c]]).transpose();
       Vec cm = Vec::Zero();
       for (int j = t.offset_[c]; j < t.offset_[c + 1]; ++j) {
         const int i = t.member_[j];
         W += t.w_[i];
-        cm += t.w_[i] * t.x0_.row(i).transpose();
+        cm += t.w_[i] * (t.x0_.row(i).transpose() - ref);
       }
-      cm /= W;
+      cm = ref + cm / W;
       t.W_[c] = W;
       t.c0_[c] = cm;
       Mat Aqq = Mat::Zero();
@@ -762,9 +768,11 @@ class ShapeMatching {
   }
 
   /// Region sums over the lattice of coef_c G_c (Dim x Dim), coef_c (cm_c -
-  /// G_c c0_c) (or -coef_c G_c c0_c without cm) and coef_c (when `with_coef`):
-  /// sum_c coef_c g_ic = SG x0_i + St for every particle at once.
-  const Scalar* lattice_goal_sums(bool with_cm, bool implicit, bool with_coef) {
+  /// z - G_c c0c_c) (or -coef_c G_c c0c_c without cm) and coef_c (when
+  /// `with_coef`): sum_c coef_c (g_ic - z) = SG x0c_i + St for every particle
+  /// at once. z is any point near the body, so that the sums stay of the
+  /// body's size wherever it sits.
+  const Scalar* lattice_goal_sums(bool with_cm, bool implicit, bool with_coef, const Vec& z = Vec::Zero()) {
     const int ch = Dim * Dim + Dim + (with_coef ? 1 : 0);
     Scalar* in = lattice_.input(ch);
     const bool uniform = opt_.cluster_stiffness.empty();
@@ -772,7 +780,7 @@ class ShapeMatching {
       Scalar* p = in + static_cast<std::ptrdiff_t>(lattice_.cell(c)) * ch;
       const Scalar a = implicit || !uniform ? Scalar(cluster_k(c)) : Scalar(1);
       const Mat G = a * G_[c];
-      const Vec t = (with_cm ? Vec(a * cm_[c]) : Vec::Zero()) - G * c0c_[c];
+      const Vec t = (with_cm ? Vec(a * (cm_[c] - z)) : Vec::Zero()) - G * c0c_[c];
       for (int r = 0; r < Dim; ++r) {
         for (int k = 0; k < Dim; ++k) p[r * Dim + k] = G(r, k);
         p[Dim * Dim + r] = t(r);
@@ -854,7 +862,8 @@ class ShapeMatching {
     const Scalar alpha = static_cast<Scalar>(opt_.stiffness);
     if (lattice_.enabled() && !quad && !sleeping) {
       const int ch = Dim * Dim + Dim + (uniform ? 0 : 1);
-      const Scalar* S = lattice_goal_sums(true, false, !uniform);
+      const Vec z = y.colwise().mean().transpose();
+      const Scalar* S = lattice_goal_sums(true, false, !uniform, z);
       detail::parallel_for(n_, threads_, [&](int i) {
         xn_.row(i) = xp_.row(i);
         if (pinned_[i] || inv_count_[i] == Scalar(0)) return;
@@ -862,7 +871,7 @@ class ShapeMatching {
         const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
         const Vec St = Eigen::Map<const Vec>(p + Dim * Dim);
         const Scalar sa = uniform ? Scalar(1) / inv_count_[i] : p[Dim * Dim + Dim];
-        const Vec acc = SG * x0c_.row(i).transpose() + St - sa * y.row(i).transpose();
+        const Vec acc = SG * x0c_.row(i).transpose() + St - sa * (y.row(i).transpose() - z);
         xn_.row(i) += ((uniform ? alpha : Scalar(1)) * inv_count_[i] * acc).transpose();
       });
     } else
@@ -953,10 +962,15 @@ class ShapeMatching {
     std::fill(K_.valuePtr(), K_.valuePtr() + outer[n_], 0.0);
     // values: column i gets k_c (w_i delta_ij - w_i w_j / W_c) from its clusters
     std::vector<double> val(static_cast<size_t>(n_), 0.0);
+    // W_c summed in double like the entries, so that each row sums to 0 (a
+    // float W_c left rows that turned absolute positions into forces).
+    std::vector<double> W(static_cast<size_t>(num_clusters()), 0.0);
+    for (int c = 0; c < num_clusters(); ++c)
+      for (int j = offset_[c]; j < offset_[c + 1]; ++j) W[c] += double(w_[member_[j]]);
     for (int i = 0; i < n_; ++i) {
       for (int s = pinc_offset_[i]; s < pinc_offset_[i + 1]; ++s) {
         const int c = inc_cluster_[pinc_[s]];
-        const double k = cluster_k(c), wi = double(w_[i]), Wc = double(W_[c]);
+        const double k = cluster_k(c), wi = double(w_[i]), Wc = W[c];
         val[i] += k * wi;
         for (int j = offset_[c]; j < offset_[c + 1]; ++j) val[member_[j]] -= k * wi * double(w_[member_[j]]) / Wc;
       }
@@ -1030,6 +1044,11 @@ class ShapeMatching {
                               : Vec((x_.row(i) + h * (keep * v_.row(i))).transpose() + (h * h) * gravity_).transpose();
     });
     xn_ = xp_;  // the iterate starts at the prediction (no allocation: same size)
+    // The global step solves for positions less a point of the body: its
+    // residual grows with |x|, and the rows of K sum to 0, so only the mass
+    // and pin terms see the shift (a body at rest 1e7 away drifted 1e-6).
+    Eigen::Matrix<double, Dim, 1> z = Eigen::Matrix<double, Dim, 1>::Zero();
+    if (n_ > 0) z = x_.row(0).transpose().template cast<double>();
     const bool cheb = opt_.acceleration == ShapeMatchingAcceleration::Chebyshev;
     if (cheb) {
       if (yprev_.rows() != n_) yprev_.resize(n_, Dim);
@@ -1049,18 +1068,18 @@ class ShapeMatching {
         const Scalar* S = lattice_goal_sums(false, true, false);
         detail::parallel_for(n_, threads_, [&](int i) {
           if (pinned_[i]) {
-            for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d));
+            for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
             return;
           }
           const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * (Dim * Dim + Dim);
           const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
           const Vec b = w_[i] * (SG * x0c_.row(i).transpose() + Eigen::Map<const Vec>(p + Dim * Dim));
-          for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * double(xp_(i, d));
+          for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
         });
       } else
       detail::parallel_for(n_, threads_, [&](int i) {
         if (pinned_[i]) {
-          for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d));
+          for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
           return;
         }
         Vec b = Vec::Zero();
@@ -1069,7 +1088,7 @@ class ShapeMatching {
           b += Scalar(cluster_k(c)) * (quad ? Vec(GQ_[c] * qq_[j]) : Vec(G_[c] * q_[j]));
         }
         b *= w_[i];
-        for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * double(xp_(i, d));
+        for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
       });
       if (npinned_ > 0) {
         for (int j = 0; j < n_; ++j) {
@@ -1077,7 +1096,7 @@ class ShapeMatching {
           for (int p = K_.outerIndexPtr()[j]; p < K_.outerIndexPtr()[j + 1]; ++p) {
             const int i = K_.innerIndexPtr()[p];
             if (pinned_[i]) continue;
-            for (int d = 0; d < Dim; ++d) B_(i, d) -= K_.valuePtr()[p] * double(pin_target_[j](d));
+            for (int d = 0; d < Dim; ++d) B_(i, d) -= K_.valuePtr()[p] * (double(pin_target_[j](d)) - z(d));
           }
         }
       }
@@ -1089,7 +1108,7 @@ class ShapeMatching {
       change = 0;
       for (int i = 0; i < n_; ++i) {
         Vec xi;
-        for (int d = 0; d < Dim; ++d) xi(d) = static_cast<Scalar>(X_(i, d));
+        for (int d = 0; d < Dim; ++d) xi(d) = static_cast<Scalar>(X_(i, d) + z(d));
         if (cheb && omega != 1.0 && !pinned_[i]) {
           const Vec prev = yprev_.row(i).transpose();
           yprev_.row(i) = xn_.row(i);
