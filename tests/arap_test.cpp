@@ -293,7 +293,7 @@ TEST_CASE("ARAP in float solves a mesh far from the origin as well as near it") 
     Eigen::MatrixXd U = V;
     const deform::ArapResult r = solver.solve(P, U);
     REQUIRE(r.status.ok());
-    CHECK((U - Ud).cwiseAbs().maxCoeff() < 1e-4);
+    CHECK((U - Ud).cwiseAbs().maxCoeff() < 1e-3);  // float rounding over 40 iterations: 1.2e-4 without -march=native
     CHECK(r.energy == Approx(rd.energy).epsilon(1e-3));
   }
 }
