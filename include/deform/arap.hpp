@@ -249,7 +249,7 @@ class ArapSolver {
     detail::guarded([&] {  // out of memory: NaN
       const auto& op = model_.op;
       std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
-      for (int i = 0; i < op.n; ++i)  // about the first row, as solve() iterates (translations keep the energy)
+      for (int i = 0; i < op.n; ++i)  // less the first row: the energy is the same, and a float x keeps its precision
         for (int d = 0; d < Dim; ++d)
           x[i * Dim + d] = static_cast<Scalar>(static_cast<double>(U(model_.act2glob[i], d)) -
                                                static_cast<double>(U(model_.act2glob[0], d)));
