@@ -6,7 +6,8 @@ spokes-and-rims energy, so that the comparison does not depend on either
 library's normalisation. Where the bench wrote a converged shape, it also
 probes which fixed point is the energy's minimum: libigl, an independent
 double-precision local-global iteration (SpokesAndRims.step) and the same
-with libigl's single-precision rotation fits, each started at our shape.
+with libigl's rotation fits as arap_solve makes them (single precision, on
+its rest-by-deformed covariance layout), each started at our shape.
 
     python3 bench/peer_igl_arap.py --out DIR [--history-iterations N]
 
@@ -24,6 +25,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
+from peer_igl_fit_rotations import stack, unstack
+
 
 def load(base, name, dtype, cols):
     a = np.fromfile(f"{base}_{name}.bin", dtype=dtype)
@@ -38,14 +41,12 @@ def closest_rotations(M):
 
 
 def igl_single_precision_rotations(M):
-    """libigl's fit_rotations(S, single_precision=True) on per-cell covariances
-    M (n x 3 x 3), normalised by the largest entry as igl::arap_solve does.
-    Its S interleaves the cells (row i * n + r is row i of cell r) and it
-    returns the transposes side by side."""
-    n = M.shape[0]
-    S = np.ascontiguousarray(M.transpose(1, 0, 2).reshape(3 * n, 3))
-    R = igl.fit_rotations(S / np.abs(S).max(), True)
-    return R.reshape(3, n, 3).transpose(1, 2, 0)
+    """What igl::arap_solve does with per-cell covariances M (n x 3 x 3,
+    deformed by rest edges): normalise by the largest entry and call
+    fit_rotations(S, single_precision=True) on its stack of M_r^T (the rest
+    by deformed covariance that its CSM builds)."""
+    S = stack(M)
+    return unstack(igl.fit_rotations(S / np.abs(S).max(), True))
 
 
 class SpokesAndRims:
@@ -130,7 +131,8 @@ def main():
                  "converged_iterations", "converged_max_diff_over_diag", "igl_moved_last_half_over_diag",
                  "energy_converged_igl", "energy_converged_ours", "igl_from_ours_moved_over_diag",
                  "igl_from_ours_first_energy_rise", "reference_from_ours_moved_over_diag",
-                 "reference_single_rotations_moved_over_diag"])
+                 "reference_single_rotations_moved_over_diag", "reference_single_rotations_to_igl_over_diag",
+                 "igl_rotation_fit_max_error_at_ours"])
     hw.writerow(["mesh", "vertices", "iteration", "time_s", "energy"])
     with open(os.path.join(args.out, "arap_scenes.csv")) as f:
         scenes = list(csv.DictReader(f))
@@ -166,7 +168,7 @@ def main():
         # Converged shapes: libigl runs the bench's count in two halves, so
         # that it also says how far its own shape still moved in the second.
         diff = moved = ec_igl = ec_ours = float("nan")
-        probe_moved = probe_rise = ref_moved = ref_single_moved = float("nan")
+        probe_moved = probe_rise = ref_moved = ref_single_moved = ref_single_to_igl = fit_error = float("nan")
         if conv_iters > 0:
             data.max_iter = conv_iters // 2
             U_half = igl.arap_solve(P, data, V)
@@ -178,12 +180,13 @@ def main():
             ec_igl, ec_ours = terms.energy(Uc), terms.energy(ours)
             # Whose fixed point is the energy's minimum: PROBE iterations from
             # our converged shape by libigl, by the reference local-global, and
-            # by the reference with libigl's single-precision rotation fits.
+            # by the reference with libigl's rotation fits (single precision, as arap_solve calls them).
             data.max_iter = 1
             U1 = igl.arap_solve(P, data, ours)
             probe_rise = terms.energy(U1) - ec_ours
             data.max_iter = PROBE - 1
-            probe_moved = float(np.abs(igl.arap_solve(P, data, U1) - ours).max() / diag)
+            U_probe = igl.arap_solve(P, data, U1)
+            probe_moved = float(np.abs(U_probe - ours).max() / diag)
             terms.prepare_steps(b, P)
             ref, ref_single = ours, ours
             for _ in range(PROBE):
@@ -191,8 +194,12 @@ def main():
                 ref_single = terms.step(ref_single, igl_single_precision_rotations)
             ref_moved = float(np.abs(ref - ours).max() / diag)
             ref_single_moved = float(np.abs(ref_single - ours).max() / diag)
+            ref_single_to_igl = float(np.abs(ref_single - U_probe).max() / diag)
+            # How far libigl's fits are from the exact rotations at our shape (largest entry difference).
+            fit_error = float(np.abs(terms.rotations(ours, igl_single_precision_rotations) - terms.rotations(ours)).max())
         rw.writerow([s["name"].split("_")[0], n, pre, it, K, e_igl, e_ours, conv_iters, diff, moved, repr(ec_igl),
-                     repr(ec_ours), probe_moved, probe_rise, ref_moved, ref_single_moved])
+                     repr(ec_ours), probe_moved, probe_rise, ref_moved, ref_single_moved,
+                     ref_single_to_igl, fit_error])
         res.flush()
         print(f"{s['name']}: libigl precompute {pre:.4f} s, {1e3 * it:.3f} ms/iteration; energy after {K}: "
               f"libigl {e_igl:.6g}, ours {e_ours:.6g}; converged diff/diag {diff:.2e} (libigl moved {moved:.2e} "
@@ -200,7 +207,8 @@ def main():
         if conv_iters > 0:
             print(f"  from our converged shape, {PROBE} iterations: libigl moves {probe_moved:.2e} of the diagonal "
                   f"(its first raises the energy by {probe_rise:.3e}), the reference {ref_moved:.2e}, the reference "
-                  f"with libigl's single-precision rotations {ref_single_moved:.2e}", flush=True)
+                  f"with libigl's rotation fits {ref_single_moved:.2e}, to {ref_single_to_igl:.1e} of libigl's end (the fits "
+                  f"differ from the exact rotations by up to {fit_error:.1e} there)", flush=True)
 
         # Energy against wall time: one iteration per call, continuing from U.
         hn = args.history_iterations or (200 if n <= 20000 else 30 if n <= 200000 else 5)
