@@ -111,6 +111,67 @@ class SpokesAndRims:
 
 
 PROBE = 2000  # iterations of the fixed-point probe from our converged shape
+PROBE_COLUMNS = ["igl_from_ours_moved_over_diag", "igl_from_ours_first_energy_rise",
+                 "reference_from_ours_moved_over_diag", "reference_single_rotations_moved_over_diag",
+                 "reference_single_rotations_to_igl_over_diag", "igl_rotation_fit_max_error_at_ours"]
+
+
+def probe(terms, V, b, P, ours, diag, data):
+    """Whose fixed point is the energy's minimum: PROBE iterations from our
+    converged shape `ours` by libigl (`data` precomputed for V, b), by the
+    reference local-global, and by the reference with libigl's rotation fits
+    (single precision, as arap_solve calls them). Returns PROBE_COLUMNS."""
+    ec_ours = terms.energy(ours)
+    data.max_iter = 1
+    U1 = igl.arap_solve(P, data, ours)
+    rise = terms.energy(U1) - ec_ours
+    data.max_iter = PROBE - 1
+    U_probe = igl.arap_solve(P, data, U1)
+    terms.prepare_steps(b, P)
+    ref, ref_single = ours, ours
+    for _ in range(PROBE):
+        ref = terms.step(ref)
+        ref_single = terms.step(ref_single, igl_single_precision_rotations)
+    # How far libigl's fits are from the exact rotations at our shape (largest entry difference).
+    fit_error = np.abs(terms.rotations(ours, igl_single_precision_rotations) - terms.rotations(ours)).max()
+    moved = [np.abs(U - ours).max() / diag for U in (U_probe, ref, ref_single)]
+    return [float(moved[0]), float(rise), float(moved[1]), float(moved[2]),
+            float(np.abs(ref_single - U_probe).max() / diag), float(fit_error)]
+
+
+def load_scene(out, name):
+    base = os.path.join(out, "scene_" + name)
+    V = load(base, "V", np.float64, 3)
+    F = load(base, "F", np.int32, 3).astype(np.int64)
+    return base, V, F, load(base, "h", np.int32, 1), load(base, "P", np.float64, 3)
+
+
+def refresh_probe(out):
+    """--probe-only: recomputes the probe columns of an existing
+    OUT/igl_results.csv (deterministic, no timing) and keeps the others."""
+    path = os.path.join(out, "igl_results.csv")
+    with open(path) as f:
+        comment = f.readline()
+        rows = list(csv.DictReader(f))
+    with open(os.path.join(out, "arap_scenes.csv")) as f:
+        names = [s["name"] for s in csv.DictReader(f)]
+    for r, name in zip(rows, names):
+        if int(r["converged_iterations"]) <= 0:
+            r.update({c: "nan" for c in PROBE_COLUMNS})
+            continue
+        base, V, F, b, P = load_scene(out, name)
+        data = igl.ARAPData()
+        data.energy = igl.ARAP_ENERGY_TYPE_SPOKES_AND_RIMS
+        igl.arap_precomputation(V, F, 3, b, data)
+        diag = np.linalg.norm(V.max(axis=0) - V.min(axis=0))
+        r.update(zip(PROBE_COLUMNS, probe(SpokesAndRims(V, F), V, b, P, load(base, "Uconv", np.float64, 3), diag, data)))
+        print(name, {c: r[c] for c in PROBE_COLUMNS}, flush=True)
+    header = [c for c in rows[0] if c not in PROBE_COLUMNS] + PROBE_COLUMNS
+    with open(path, "w", newline="") as f:
+        f.write(comment.rstrip("\n") + "; probe columns recomputed by --probe-only\n")
+        w = csv.DictWriter(f, fieldnames=header, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
 
 
 def main():
@@ -120,7 +181,12 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--history-iterations", type=int, default=0, help="0: by size")
+    ap.add_argument("--probe-only", action="store_true",
+                    help="only recompute the fixed-point probe columns of an existing igl_results.csv")
     args = ap.parse_args()
+    if args.probe_only:
+        refresh_probe(args.out)
+        return
     machine = f"{platform.processor() or platform.machine()}; python {platform.python_version()}; libigl (PyPI)"
     res = open(os.path.join(args.out, "igl_results.csv"), "w", newline="")
     his = open(os.path.join(args.out, "igl_history.csv"), "w", newline="")
@@ -129,19 +195,12 @@ def main():
     rw, hw = csv.writer(res), csv.writer(his)
     rw.writerow(["mesh", "vertices", "precompute_s", "iteration_s", "K", "energy_after_K_igl", "energy_after_K_ours",
                  "converged_iterations", "converged_max_diff_over_diag", "igl_moved_last_half_over_diag",
-                 "energy_converged_igl", "energy_converged_ours", "igl_from_ours_moved_over_diag",
-                 "igl_from_ours_first_energy_rise", "reference_from_ours_moved_over_diag",
-                 "reference_single_rotations_moved_over_diag", "reference_single_rotations_to_igl_over_diag",
-                 "igl_rotation_fit_max_error_at_ours"])
+                 "energy_converged_igl", "energy_converged_ours"] + PROBE_COLUMNS)
     hw.writerow(["mesh", "vertices", "iteration", "time_s", "energy"])
     with open(os.path.join(args.out, "arap_scenes.csv")) as f:
         scenes = list(csv.DictReader(f))
     for s in scenes:
-        base = os.path.join(args.out, "scene_" + s["name"])
-        V = load(base, "V", np.float64, 3)
-        F = load(base, "F", np.int32, 3).astype(np.int64)
-        b = load(base, "h", np.int32, 1)
-        P = load(base, "P", np.float64, 3)
+        base, V, F, b, P = load_scene(args.out, s["name"])
         UK = load(base, "UK", np.float64, 3)
         K = int(s["K"])
         n = V.shape[0]
@@ -168,7 +227,7 @@ def main():
         # Converged shapes: libigl runs the bench's count in two halves, so
         # that it also says how far its own shape still moved in the second.
         diff = moved = ec_igl = ec_ours = float("nan")
-        probe_moved = probe_rise = ref_moved = ref_single_moved = ref_single_to_igl = fit_error = float("nan")
+        probe_cols = [float("nan")] * len(PROBE_COLUMNS)
         if conv_iters > 0:
             data.max_iter = conv_iters // 2
             U_half = igl.arap_solve(P, data, V)
@@ -178,37 +237,18 @@ def main():
             diff = float(np.abs(Uc - ours).max() / diag)
             moved = float(np.abs(Uc - U_half).max() / diag)
             ec_igl, ec_ours = terms.energy(Uc), terms.energy(ours)
-            # Whose fixed point is the energy's minimum: PROBE iterations from
-            # our converged shape by libigl, by the reference local-global, and
-            # by the reference with libigl's rotation fits (single precision, as arap_solve calls them).
-            data.max_iter = 1
-            U1 = igl.arap_solve(P, data, ours)
-            probe_rise = terms.energy(U1) - ec_ours
-            data.max_iter = PROBE - 1
-            U_probe = igl.arap_solve(P, data, U1)
-            probe_moved = float(np.abs(U_probe - ours).max() / diag)
-            terms.prepare_steps(b, P)
-            ref, ref_single = ours, ours
-            for _ in range(PROBE):
-                ref = terms.step(ref)
-                ref_single = terms.step(ref_single, igl_single_precision_rotations)
-            ref_moved = float(np.abs(ref - ours).max() / diag)
-            ref_single_moved = float(np.abs(ref_single - ours).max() / diag)
-            ref_single_to_igl = float(np.abs(ref_single - U_probe).max() / diag)
-            # How far libigl's fits are from the exact rotations at our shape (largest entry difference).
-            fit_error = float(np.abs(terms.rotations(ours, igl_single_precision_rotations) - terms.rotations(ours)).max())
+            probe_cols = probe(terms, V, b, P, ours, diag, data)
         rw.writerow([s["name"].split("_")[0], n, pre, it, K, e_igl, e_ours, conv_iters, diff, moved, repr(ec_igl),
-                     repr(ec_ours), probe_moved, probe_rise, ref_moved, ref_single_moved,
-                     ref_single_to_igl, fit_error])
+                     repr(ec_ours)] + probe_cols)
         res.flush()
         print(f"{s['name']}: libigl precompute {pre:.4f} s, {1e3 * it:.3f} ms/iteration; energy after {K}: "
               f"libigl {e_igl:.6g}, ours {e_ours:.6g}; converged diff/diag {diff:.2e} (libigl moved {moved:.2e} "
               f"in its last {conv_iters // 2}), energy libigl {ec_igl:.15g}, ours {ec_ours:.15g}", flush=True)
         if conv_iters > 0:
-            print(f"  from our converged shape, {PROBE} iterations: libigl moves {probe_moved:.2e} of the diagonal "
-                  f"(its first raises the energy by {probe_rise:.3e}), the reference {ref_moved:.2e}, the reference "
-                  f"with libigl's rotation fits {ref_single_moved:.2e}, to {ref_single_to_igl:.1e} of libigl's end (the fits "
-                  f"differ from the exact rotations by up to {fit_error:.1e} there)", flush=True)
+            print("  from our converged shape, %d iterations: libigl moves %.2e of the diagonal (its first raises "
+                  "the energy by %.3e), the reference %.2e, the reference with libigl's rotation fits %.2e, to %.1e "
+                  "of libigl's end (the fits differ from the exact rotations by up to %.1e there)"
+                  % (PROBE, *probe_cols), flush=True)
 
         # Energy against wall time: one iteration per call, continuing from U.
         hn = args.history_iterations or (200 if n <= 20000 else 30 if n <= 200000 else 5)

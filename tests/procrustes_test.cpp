@@ -3,6 +3,8 @@
 // and the warm start; approximate methods get their own (weaker) checks.
 #include "procrustes/check.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 
 using namespace procrustes_test;
@@ -228,4 +230,62 @@ TEST_CASE("closest rotation: warm start certificate survives det < 0 with s2 - s
   check_bar<double, 3>(M, W, "warm, near-equal singular values");
   deform::closest_rotations_warm<double, 3>(M.data(), R.data(), M.size());
   check_bar<double, 3>(M, R, "batch warm, near-equal singular values");
+}
+
+TEMPLATE_TEST_CASE("closest rotation: flat one-ring covariances (rank 2, s1 ~ s2) give the optimum itself",
+                   "[procrustes]", float, double) {
+  // The covariance of a cell of a flat, regular mesh: rest edges in a plane,
+  // evenly spread (s1 ~ s2, s3 = 0), deformed edges close to a rotation of
+  // them. The trace metric of the bar is second order in the rotation's
+  // error, so this checks the rotation against the optimum directly: ARAP's
+  // right-hand side is linear in it. libigl's single-precision fits are off
+  // by up to 7e-5 on such cells of the ARAP bench's grid (bench/peer_igl_arap.py).
+  using MatL = Eigen::Matrix<long double, 3, 3>;
+  using VecL = Eigen::Matrix<long double, 3, 1>;
+  deform::detail::RotationInputGenerator<TestType, 3> gen(77);
+  Mats<TestType, 3> M;
+  std::vector<MatL> optimum;
+  for (int k = 0; k < 400; ++k) {
+    const MatL Q = gen.rot(), R = gen.rot();
+    const int ring = 4 + k % 5;                          // 4 to 8 neighbours
+    const long double jitter = k % 2 ? 1e-3L : 0.1L;     // how far from evenly spread
+    MatL m = MatL::Zero();
+    for (int j = 0; j < ring; ++j) {
+      const long double a = 2 * 3.14159265358979323846L * (j + jitter * gen.normal()) / ring;
+      const VecL e = Q * VecL(std::cos(a), std::sin(a), 0);
+      const VecL d = R * (e + 1e-3L * VecL(gen.normal(), gen.normal(), gen.normal()));
+      m += (1 + 0.1L * gen.uni()) * d * e.transpose();
+    }
+    M.push_back(m.cast<TestType>());
+    const MatL mr = M.back().template cast<long double>();  // the optimum of the rounded input
+    Eigen::JacobiSVD<MatL> svd(mr, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    MatL U = svd.matrixU();
+    if ((U * svd.matrixV().transpose()).determinant() < 0) U.col(2) = -U.col(2);
+    optimum.push_back(U * svd.matrixV().transpose());
+  }
+  const bool is_double = std::is_same<TestType, double>::value;
+  const long double tol = is_double ? 1e-13L : 1e-6L;
+  auto check = [&](const Mats<TestType, 3>& R, const char* what, long double tol) {
+    long double worst = 0;
+    for (std::size_t i = 0; i < M.size(); ++i)
+      worst = std::max(worst, (R[i].template cast<long double>() - optimum[i]).cwiseAbs().maxCoeff());
+    INFO(what << ": largest entry difference to the optimum " << double(worst));
+    CHECK(worst <= tol);
+  };
+  for (RotationMethod method : kExact) {
+    Mats<TestType, 3> R(M.size());
+    for (std::size_t i = 0; i < M.size(); ++i) R[i] = deform::closest_rotation<TestType, 3>(M[i], method);
+    check(R, deform::to_string(method), tol);
+  }
+  Mats<TestType, 3> R(M.size());
+  deform::closest_rotations<TestType, 3>(M.data(), R.data(), M.size());
+  check(R, "batch", tol);
+  for (std::size_t i = 0; i < M.size(); ++i)  // warm from the optimum turned by ~0.05 rad
+    R[i] = (optimum[i] * Eigen::AngleAxis<long double>(0.05L, VecL(1, 2, 3).normalized()).toRotationMatrix())
+               .template cast<TestType>();
+  // The warm start certifies the trace to 1e-15 |M|_F, which bounds the angle
+  // only by ~5e-8 here; from 0.05 rad its one Newton step lands at 6e-11
+  // (double), and from the last iteration's rotation, as ARAP calls it, closer.
+  deform::closest_rotations_warm<TestType, 3>(M.data(), R.data(), M.size());
+  check(R, "batch warm", is_double ? 1e-9L : 1e-6L);
 }
