@@ -80,11 +80,11 @@ struct ArapOptions {
   /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
   double tolerance = 1e-6;
   /// Default Lbfgs: the least time to a tolerance (on the bench's bent grids
-  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 11% to
-  /// 42% more time per iteration), and after any given number of iterations
-  /// a lower energy than plain local-global or libigl. It may settle in a
-  /// different, lower local minimum than plain; None is plain local-global
-  /// (the shapes libigl converges to).
+  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 6% to 34%
+  /// more time per iteration across bench runs), and after any given number
+  /// of iterations a lower energy than plain local-global or libigl. It may
+  /// settle in a different, lower local minimum than plain; None is plain
+  /// local-global, the iteration libigl runs.
   ArapAcceleration acceleration = ArapAcceleration::Lbfgs;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
