@@ -36,6 +36,30 @@ Eigen::Matrix<double, Eigen::Dynamic, Dim> lattice_points(const Eigen::Matrix<in
   return P;
 }
 
+namespace detail {
+
+/// The lattice cell of each particle, round((x - min) / spacing) per axis
+/// (0 past positions.cols()), from the positions as given, in double, so
+/// that every caller snaps a particle to the same cell. False when a cell
+/// index would pass 2^19 (the keys' range), checked before rounding.
+/// positions: #P by 1..3, finite.
+template <class Derived>
+bool lattice_cells(const Eigen::MatrixBase<Derived>& positions, double spacing,
+                   std::vector<std::array<std::int64_t, 3>>& cell) {
+  const int dim = static_cast<int>(positions.cols());
+  const Eigen::RowVectorXd lo = positions.template cast<double>().colwise().minCoeff();
+  cell.assign(static_cast<size_t>(positions.rows()), {{0, 0, 0}});
+  for (Eigen::Index i = 0; i < positions.rows(); ++i)
+    for (int d = 0; d < dim; ++d) {
+      const double t = (double(positions(i, d)) - lo(d)) / spacing;
+      if (!(t <= double(1 << 19))) return false;
+      cell[i][d] = static_cast<std::int64_t>(std::llround(t));
+    }
+  return true;
+}
+
+}  // namespace detail
+
 /// FastLSM-style overlapping regions. Each particle is snapped to the lattice
 /// cell round((x - min) / spacing); every occupied cell c gets one cluster:
 /// the particles in the cells within half_width cells of c (a (2w+1)^Dim
@@ -54,18 +78,13 @@ Status lattice_clusters(const Eigen::MatrixBase<Derived>& positions, double spac
     for (Eigen::Index i = 0; i < n; ++i)
       if (!positions.row(i).allFinite())
         return Status::invalid_input("lattice_clusters: position of particle " + std::to_string(i) + " is not finite");
-    Eigen::RowVectorXd lo = positions.template cast<double>().colwise().minCoeff();
-    std::vector<std::array<std::int64_t, 3>> cell(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i)
-      for (int d = 0; d < 3; ++d)
-        cell[i][d] = d < dim ? static_cast<std::int64_t>(std::llround((double(positions(i, d)) - lo(d)) / spacing)) : 0;
+    std::vector<std::array<std::int64_t, 3>> cell;
+    if (!detail::lattice_cells(positions, spacing, cell))
+      return Status::invalid_input("lattice_clusters: the body spans too many cells");
     auto key = [](std::int64_t a, std::int64_t b, std::int64_t c) {
       return (static_cast<std::uint64_t>(a + (1 << 20)) << 42) ^ (static_cast<std::uint64_t>(b + (1 << 20)) << 21) ^
              static_cast<std::uint64_t>(c + (1 << 20));
     };
-    for (const auto& c : cell)
-      for (int d = 0; d < 3; ++d)
-        if (c[d] > (1 << 19)) return Status::invalid_input("lattice_clusters: the body spans too many cells");
     std::unordered_map<std::uint64_t, std::vector<int>> grid;
     std::vector<std::uint64_t> order;
     for (Eigen::Index i = 0; i < n; ++i) {

@@ -166,11 +166,12 @@ class ShapeMatching {
     compute(rest_positions, masses, clusters, options);
     if (!info_.ok()) return *this;
     info_ = detail::guarded([&] {
-      std::vector<std::array<int, 3>> cells(static_cast<size_t>(n_));
-      const Vec lo = x0_.colwise().minCoeff().transpose();
-      for (int i = 0; i < n_; ++i)
-        for (int d = 0; d < 3; ++d)
-          cells[i][d] = d < Dim ? static_cast<int>(std::llround((double(x0_(i, d)) - double(lo(d))) / spacing)) : 0;
+      // the cells lattice_clusters() used: from the caller's positions, not the Scalar copy
+      std::vector<std::array<std::int64_t, 3>> cell;
+      detail::lattice_cells(rest_positions, spacing, cell);
+      std::vector<std::array<int, 3>> cells(cell.size());
+      for (size_t i = 0; i < cell.size(); ++i)
+        for (int d = 0; d < 3; ++d) cells[i][d] = static_cast<int>(cell[i][d]);
       if (num_clusters() == n_ && lattice_.build(cells, half_width)) {
         // centred rest data keep the global sums small (rounding)
         x0_mean_ = x0_.colwise().mean().transpose();
@@ -194,7 +195,17 @@ class ShapeMatching {
   /// Advances by dt > 0 seconds.
   StepResult step(double dt) noexcept {
     StepResult r;
+    // The fits update the rotations (rotation(), the warm starts) and the
+    // plastic rest state before the step knows it succeeds: a failed step
+    // puts them back, as it keeps the positions and velocities.
+    const bool plastic = opt_.plasticity;
+    std::copy(R_.begin(), R_.end(), R_saved_.begin());
+    if (plastic) std::copy(Sp_.begin(), Sp_.end(), Sp_saved_.begin());
     r.status = detail::guarded([&] { return step_impl(dt, r); });
+    if (!r.status.ok()) {
+      R_.swap(R_saved_);
+      if (plastic) Sp_.swap(Sp_saved_);
+    }
     return r;
   }
 
@@ -411,10 +422,13 @@ class ShapeMatching {
     for (int i = 0; i < n; ++i) {
       if (!X0.row(i).allFinite())
         return Status::invalid_input("rest position of particle " + std::to_string(i) + " is not finite");
+      if (!X0.row(i).template cast<Scalar>().allFinite())
+        return Status::invalid_input("rest position of particle " + std::to_string(i) + " is out of Scalar's range");
       const double m = static_cast<double>(masses(i));
-      if (!(m > 0) || !std::isfinite(m))
+      const Scalar ms = static_cast<Scalar>(m);
+      if (!(m > 0) || !std::isfinite(m) || !(ms > 0) || !std::isfinite(ms))  // a float Scalar's range too
         return Status::invalid_input("mass of particle " + std::to_string(i) + " is " + std::to_string(m) +
-                                     " (must be positive and finite)");
+                                     " (must be positive and finite in Scalar)");
     }
     if (clusters.empty()) return Status::invalid_input("no clusters");
     if (clusters.size() > static_cast<size_t>(std::numeric_limits<int>::max() / 2))
@@ -522,6 +536,8 @@ class ShapeMatching {
     }
     t.R_.assign(static_cast<size_t>(C), Mat::Identity());
     t.Sp_.assign(static_cast<size_t>(C), Mat::Identity());
+    t.R_saved_.resize(C);
+    t.Sp_saved_.resize(C);
     t.Apq_.resize(C);
     t.G_.resize(C);
     if (quad) t.GQ_.resize(C);
@@ -582,7 +598,7 @@ class ShapeMatching {
     W_.swap(t.W_), c0_.swap(t.c0_), q_.swap(t.q_), qq_.swap(t.qq_);
     Aqq_inv_.swap(t.Aqq_inv_), Aqq_.swap(t.Aqq_), Aqq_quad_inv_.swap(t.Aqq_quad_inv_);
     linear_ok_.swap(t.linear_ok_), quad_ok_.swap(t.quad_ok_);
-    R_.swap(t.R_), Sp_.swap(t.Sp_), Apq_.swap(t.Apq_), G_.swap(t.G_), GQ_.swap(t.GQ_), cm_.swap(t.cm_);
+    R_.swap(t.R_), Sp_.swap(t.Sp_), R_saved_.swap(t.R_saved_), Sp_saved_.swap(t.Sp_saved_), Apq_.swap(t.Apq_), G_.swap(t.G_), GQ_.swap(t.GQ_), cm_.swap(t.cm_);
     active_.swap(t.active_), Rbuf_.swap(t.Rbuf_), Abuf_.swap(t.Abuf_);
     island_.swap(t.island_), cluster_island_.swap(t.cluster_island_);
     island_asleep_.swap(t.island_asleep_), island_still_.swap(t.island_still_);
@@ -628,8 +644,9 @@ class ShapeMatching {
         return Status::invalid_input(std::string(what) + " must be " + std::to_string(n_) + " by " +
                                      std::to_string(Dim));
       for (int i = 0; i < n_; ++i)
-        if (!P.row(i).allFinite())
-          return Status::invalid_input(std::string(what) + " of particle " + std::to_string(i) + " is not finite");
+        if (!P.row(i).allFinite() || !P.row(i).template cast<Scalar>().allFinite())
+          return Status::invalid_input(std::string(what) + " of particle " + std::to_string(i) +
+                                       " is not finite in Scalar");
       dst = P.template cast<Scalar>();
       for (int i = 0; i < n_; ++i)
         if (pinned_[i]) x_.row(i) = pin_target_[i].transpose(), v_.row(i).setZero();
@@ -829,6 +846,9 @@ class ShapeMatching {
     if (!(dt * dt > 0) || !std::isfinite(1.0 / (dt * dt)))
       return Status::invalid_input("dt is too small (dt^2 underflows), got " + std::to_string(dt));
     if (!std::isfinite(dt * dt)) return Status::invalid_input("dt is too large (dt^2 overflows), got " + std::to_string(dt));
+    const Scalar h = static_cast<Scalar>(dt);  // the same checks in a float Scalar
+    if (!(h * h > Scalar(0)) || !std::isfinite(Scalar(1) / (h * h)) || !std::isfinite(h * h))
+      return Status::invalid_input("dt is out of Scalar's range (dt^2 or 1/dt^2 is not finite), got " + std::to_string(dt));
     if (opt_.integrator == ShapeMatchingIntegrator::Implicit) return step_implicit(dt, r);
     return step_explicit(dt, r);
   }
@@ -1164,6 +1184,7 @@ class ShapeMatching {
   std::vector<QQMat> Aqq_quad_inv_;
   std::vector<char> linear_ok_, quad_ok_;
   std::vector<Mat> R_, Sp_, Apq_, G_, Rbuf_, Abuf_;
+  std::vector<Mat> R_saved_, Sp_saved_;  // R_ and Sp_ before the step in progress
   std::vector<QMat> GQ_;
   std::vector<Vec> cm_;
   std::vector<int> active_;

@@ -371,3 +371,36 @@ TEST_CASE("obj: the shared real meshes") {
   CHECK(V.rows() == 3644);
   CHECK(F.rows() == 6320);
 }
+
+TEST_CASE("obj: lone CR line ends (classic Mac OS) and mixed ends") {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  for (const char* text : {"# exported\rv 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r", "o thing\rv 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3",
+                           "v 0 0 0\r\nv 1 0 0\rv 0 1 0\n\r\nf 1 2 3\r\r\n"}) {
+    INFO("input: " << text);
+    REQUIRE(read_string(text, V, F).ok());
+    CHECK(V.rows() == 3);
+    CHECK(F.rows() == 1);
+  }
+  expect_error("v 0 0 0\rv 1 0 0\rf 1 2 x\r", 3, "face corner");
+}
+
+TEST_CASE("obj: lines read are reported up to the failing line") {
+  deform::ObjMesh m;
+  deform::ObjReadInfo info;
+  std::istringstream in("v 0 0 0\nv 1 0 0\n# c\nf 1 2 nope\nv 0 1 0\n");
+  CHECK(deform::read_obj(in, m, &info).code() == deform::StatusCode::InvalidInput);
+  CHECK(info.lines == 4);
+  CHECK(info.vertices == 2);
+}
+
+TEST_CASE("obj: a stream with exceptions enabled reads like any other and throws nothing") {
+  std::istringstream in("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  in.exceptions(std::ios::failbit | std::ios::badbit | std::ios::eofbit);
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  const deform::Status s = deform::read_obj(in, V, F);
+  INFO(s.message());
+  CHECK(s.ok());
+  CHECK(F.rows() == 1);
+}

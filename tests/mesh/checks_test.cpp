@@ -181,3 +181,23 @@ TEST_CASE("checks on the teapot: 4 components with boundaries") {
   CHECK(total == 1036);
   CHECK(boundary_edge_set(r.boundary).size() == 1036);
 }
+
+TEST_CASE("degenerate faces are judged by shape, at any scale, in 2D too") {
+  Eigen::MatrixXd V(3, 3);
+  const Eigen::MatrixXi F = faces({{0, 1, 2}});
+  for (double s : {1e160, 1e-170, 1.0}) {
+    V << 0, 0, 0, s, 0, 0, 0, s, 0;  // a right triangle: not degenerate
+    INFO("scale " << s);
+    CHECK(degenerate_faces(V, F).empty());
+    V.row(2) << 2 * s, 0, 0;  // collinear
+    CHECK(degenerate_faces(V, F) == std::vector<int>{0});
+  }
+  Eigen::MatrixXd P(3, 2);
+  P << 0, 0, 1, 0, 0, 1;
+  CHECK(degenerate_faces(P, F).empty());
+  P.row(2) << 2, 0;
+  CHECK(degenerate_faces(P, F) == std::vector<int>{0});
+  CHECK(mesh_status(check_mesh(P, F)).code() == deform::StatusCode::InvalidInput);
+  Eigen::MatrixXd W = Eigen::MatrixXd::Zero(3, 4);
+  CHECK(check_mesh(W, F).indices.code() == deform::StatusCode::InvalidInput);
+}

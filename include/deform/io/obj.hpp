@@ -10,7 +10,7 @@
 //  - `vt`, `vn` (kept by the ObjMesh overload), `vp`, `o`, `g`, `s`,
 //    `usemtl`, `mtllib`, `l`, `p` and any other alphanumeric keyword
 //    (skipped, counted in ObjReadInfo::skipped_statements);
-//  - `#` comments (also after a statement), blank lines, LF or CRLF line ends,
+//  - `#` comments (also after a statement), blank lines, LF, CRLF or CR line ends,
 //    a UTF-8 BOM, spaces and tabs.
 // Index rule: a negative index is resolved against the elements defined so far
 // (-1 is the last one read before that line); a positive index may refer
@@ -88,15 +88,26 @@ class ObjParser {
     if (const void* nul = std::memchr(p_, 0, static_cast<size_t>(end_ - p_))) {
       line_ = 1;
       for (const char* c = p_; c < static_cast<const char*>(nul); ++c) line_ += *c == '\n';
+      info.lines = line_;
       return error("binary data (NUL byte); not an OBJ text file");
     }
+    const char* nl = nullptr;  // the next LF at or after p_, end_ when none is left (so a text without LFs is scanned once)
     while (p_ < end_) {
-      const char* nl = static_cast<const char*>(std::memchr(p_, '\n', static_cast<size_t>(end_ - p_)));
-      const char* le = nl ? nl : end_;
+      if (!nl || nl < p_) {
+        nl = static_cast<const char*>(std::memchr(p_, '\n', static_cast<size_t>(end_ - p_)));
+        if (!nl) nl = end_;
+      }
+      const char* le = nl;
+      // A CR that is not the CR of a CRLF ends a line too (classic Mac OS).
+      const char* cr = static_cast<const char*>(std::memchr(p_, '\r', static_cast<size_t>(le - p_)));
+      if (cr && cr + 1 < le) le = cr;
       ++line_;
       Status s = statement(p_, le, info);
-      if (!s.ok()) return s;
-      p_ = nl ? nl + 1 : end_;
+      if (!s.ok()) {
+        info.lines = line_;
+        return s;
+      }
+      p_ = le < end_ ? le + 1 : end_;
     }
     info.lines = line_;
     return check_positive_indices();
@@ -349,14 +360,16 @@ inline Status read_stream_fully(std::istream& in, std::string& buf) {
     return Status::io_error("the input file stream is not open");
   if (const auto* f = dynamic_cast<const std::fstream*>(&in); f && !f->is_open())
     return Status::io_error("the input file stream is not open");
+  // Straight from the stream buffer: the stream's state and exception mask
+  // (a caller may have enabled exceptions) are not involved, and the
+  // stream's state is left as it was.
+  std::streambuf* sb = in.rdbuf();
   char chunk[1 << 16];
   for (;;) {
-    in.read(chunk, sizeof chunk);
-    buf.append(chunk, static_cast<size_t>(in.gcount()));
-    if (!in) break;
+    const std::streamsize got = sb->sgetn(chunk, sizeof chunk);
+    if (got <= 0) break;
+    buf.append(chunk, static_cast<size_t>(got));
   }
-  // A clean end sets eofbit; failbit alone means the stream could not be read.
-  if (in.bad() || !in.eof()) return Status::io_error("reading the input stream failed");
   return Status();
 }
 

@@ -118,21 +118,31 @@ std::vector<int> unreferenced_vertices(const Eigen::MatrixBase<DF>& F, Eigen::In
 
 /// Triangles of zero area, ascending: a repeated index, a non-finite corner,
 /// or twice the area <= relative_tolerance * (longest edge)^2 (collinear
-/// corners; the default catches exact and rounding-level collinearity).
-/// V: #V by 3, F: #F by 3.
+/// corners; the default catches exact and rounding-level collinearity). The
+/// test is scale-free: each triangle is scaled by a power of two to unit
+/// size first, so huge and tiny triangles are judged by their shape.
+/// V: #V by 3 or #V by 2 (a planar mesh), F: #F by 3.
 template <class DV, class DF>
 std::vector<int> degenerate_faces(const Eigen::MatrixBase<DV>& V, const Eigen::MatrixBase<DF>& F,
                                   double relative_tolerance = 1e-12) {
   std::vector<int> out;
-  if (F.cols() != 3 || V.cols() != 3) return out;
+  if (F.cols() != 3 || (V.cols() != 3 && V.cols() != 2)) return out;
+  const auto corner = [&](Eigen::Index i) {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (Eigen::Index d = 0; d < V.cols(); ++d) p(d) = static_cast<double>(V(i, d));
+    return p;
+  };
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     if (!detail::row_in_range(F, f, V.rows())) continue;
     const auto a = F(f, 0), b = F(f, 1), c = F(f, 2);
     bool bad = a == b || b == c || a == c;
     if (!bad) {
-      const Eigen::Vector3d pa = V.row(a).template cast<double>().transpose();
-      const Eigen::Vector3d pb = V.row(b).template cast<double>().transpose();
-      const Eigen::Vector3d pc = V.row(c).template cast<double>().transpose();
+      Eigen::Vector3d pa = corner(a), pb = corner(b), pc = corner(c);
+      const double size = std::max({pa.cwiseAbs().maxCoeff(), pb.cwiseAbs().maxCoeff(), pc.cwiseAbs().maxCoeff()});
+      if (size > 0 && std::isfinite(size)) {
+        const double unit = std::ldexp(1.0, -std::ilogb(size));
+        pa *= unit, pb *= unit, pc *= unit;
+      }
       const double l2 = std::max({(pb - pa).squaredNorm(), (pc - pb).squaredNorm(), (pa - pc).squaredNorm()});
       const double area2 = (pb - pa).cross(pc - pa).norm();
       bad = !std::isfinite(area2) || !std::isfinite(l2) || area2 <= relative_tolerance * l2;
@@ -245,13 +255,16 @@ struct MeshReport {
   int components = 0;                              ///< number of components
 };
 
-/// Runs every check on V (#V by 3) and F (#F by 3).
+/// Runs every check on V (#V by 3, or #V by 2 for a planar mesh) and F (#F by 3).
 template <class DV, class DF>
 MeshReport check_mesh(const Eigen::MatrixBase<DV>& V, const Eigen::MatrixBase<DF>& F) {
   MeshReport r;
   r.indices = deform::detail::guarded([&]() -> Status {
     if (F.rows() > 0 && F.cols() != 3)
       return Status::invalid_input("F must be #F by 3, got " + std::to_string(F.cols()) + " columns");
+    if (V.rows() > 0 && V.cols() != 3 && V.cols() != 2)
+      return Status::invalid_input("V must be #V by 3 (or 2 for a planar mesh), got " + std::to_string(V.cols()) +
+                                   " columns");
     Status s = validate_faces(F, V.rows());
     if (!s.ok()) return s;
     r.unreferenced = unreferenced_vertices(F, V.rows());
