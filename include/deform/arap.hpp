@@ -43,7 +43,10 @@ namespace deform {
 
 /// Which rotation cells and edge sets make up the energy.
 enum class ArapEnergy {
-  Spokes,         ///< one rotation per vertex, its one-ring edges (Sorkine & Alexa 2007, eq. 3)
+  Spokes,         ///< one rotation per vertex, its one-ring edges (Sorkine & Alexa 2007, eq. 3). With
+                  ///< negative cotangent weights (obtuse or sliver simplices) a cell's energy can be
+                  ///< negative and the rest pose need not be its minimum: set clamp_negative_weights,
+                  ///< or use SpokesAndRims or Elements, whose terms are sums over whole simplices
   SpokesAndRims,  ///< per vertex, plus the rim edges of its one-ring simplices (Chao et al. 2010; libigl's default for surfaces)
   Elements        ///< one rotation per triangle (2D or 3D) or tetrahedron
 };
@@ -348,6 +351,7 @@ class ArapSolver {
     std::vector<unsigned char> free;    // per active vertex
     detail::ArapOperator<Scalar, Dim> op;
     detail::CholmodLLT llt;
+    bool energy_from_solve = true;       // plain steps may take the energy's quadratic term from the solve
     // Per-solve buffers, allocated in compute().
     std::vector<Scalar> x, g, x0;        // n by Dim, row-major
     std::vector<double> B, X;            // n by Dim, row-major
@@ -358,6 +362,9 @@ class ArapSolver {
     detail::Lbfgs<Scalar> lbfgs;
     Workspace ws;
   };
+
+  static constexpr int kReservedHistory = 1 << 20;  // iterations whose history solve() reserves
+  static constexpr double kSolvedEnergySpread = 1e6;  // largest max/min of L's diagonal for energy_from_solve
 
   /// Fields of o outside their documented ranges, by name.
   static Status validate(const ArapOptions& o) {
@@ -373,6 +380,17 @@ class ArapSolver {
     if (o.threads < 0) return Status::invalid_input("ARAP: threads must be >= 0 (0: OpenMP's default), got " + to_string(o.threads));
     if (!(o.degenerate_tolerance >= 0) || !std::isfinite(o.degenerate_tolerance))
       return Status::invalid_input("ARAP: degenerate_tolerance must be finite and >= 0");
+    // enumerators cast from outside their range (a file, a binding)
+    const auto within = [](auto e, auto last) { return int(e) >= 0 && int(e) <= int(last); };
+    const char* bad_enum = !within(o.energy, ArapEnergy::Elements)                        ? "energy"
+                           : !within(o.acceleration, ArapAcceleration::Lbfgs)             ? "acceleration"
+                           : !within(o.cholmod_mode, CholmodMode::Supernodal)             ? "cholmod_mode"
+                           : !within(o.ordering, CholmodOrdering::Metis)                  ? "ordering"
+                           : !within(o.unhandled_components, UnhandledComponents::KeepInPlace) ? "unhandled_components"
+                           : !within(o.rotation_method, RotationMethod::Mueller)           ? "rotation_method"
+                           : !within(o.initial_rotations, ArapInitialRotations::FromGuess) ? "initial_rotations"
+                                                                                           : nullptr;
+    if (bad_enum) return Status::invalid_input(std::string("ARAP: ") + bad_enum + " is not one of its enumerators");
     return Status::Ok();
   }
 
@@ -537,6 +555,16 @@ class ArapSolver {
       for (int d = 0; d < Dim; ++d)
         if (!std::isfinite(static_cast<double>(V(i, d))))
           return Status::invalid_input("ARAP: V(" + to_string(i) + ", " + to_string(d) + ") is not finite");
+    if constexpr (!std::is_same_v<Scalar, double>) {
+      // The local step forms products of two coordinates in Scalar.
+      double extent = 0;
+      for (int d = 0; d < Dim && n > 0; ++d)
+        extent = std::max(extent, static_cast<double>(V.col(d).maxCoeff()) - static_cast<double>(V.col(d).minCoeff()));
+      const double limit = std::sqrt(static_cast<double>(std::numeric_limits<Scalar>::max())) / 16;
+      if (extent > limit)
+        return Status::invalid_input("ARAP: the mesh spans " + to_string(extent) + ", beyond what a " +
+                                     "single-precision solver can square (" + to_string(limit) + "); use double");
+    }
     std::vector<int> S(ns * nv);
     for (std::size_t s = 0; s < ns; ++s)
       for (int c = 0; c < nv; ++c) {
@@ -679,6 +707,16 @@ class ArapSolver {
 
     // The system: L on free rows and columns, identity on fixed ones (lower triangle, CSC).
     const auto& P = m.op.L;
+    // A plain step's energy takes (L x)_i = B_i - bfix_i from the solve. The
+    // solve's residual grows with the spread of L's diagonal, and needle
+    // simplices carry cotangents of 1e8 and more: in a review's 2D grid with
+    // columns 1e-11 wide the reported energy was 1.8e-5 off and the history
+    // rose. Past kSolvedEnergySpread the energy is taken with L x instead.
+    double diag_lo = std::numeric_limits<double>::infinity(), diag_hi = 0;
+    for (int j = 0; j < na; ++j)
+      for (int s = P.ptr[j]; s < P.ptr[j + 1]; ++s)
+        if (P.idx[s] == j) diag_lo = std::min(diag_lo, std::abs(m.op.L_val[s])), diag_hi = std::max(diag_hi, std::abs(m.op.L_val[s]));
+    m.energy_from_solve = !(diag_hi > kSolvedEnergySpread * diag_lo);
     using SpMat = detail::CholmodLLT::SparseMatrix;
     SpMat A(na, na);
     std::size_t nnz = 0;
@@ -1028,9 +1066,12 @@ class ArapSolver {
     // on its inputs only, not on earlier solves.
     m.warm.reset(static_cast<std::size_t>(op.n_cells));
     res.energy_history.clear();
-    res.energy_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
+    // Reserved up front so that the loop allocates nothing, up to a cap: a
+    // max_iterations of INT_MAX would otherwise ask for 16 GiB per history.
+    const std::size_t history = static_cast<std::size_t>(std::min(m.opts.max_iterations, kReservedHistory));
+    res.energy_history.reserve(history);
     res.time_history.clear();
-    res.time_history.reserve(static_cast<std::size_t>(m.opts.max_iterations));
+    res.time_history.reserve(history);
     const auto t0 = std::chrono::steady_clock::now();
     double E = n == 0 ? 0.0 : local_step(m.x.data());
     res.initial_energy = E;
@@ -1071,7 +1112,8 @@ class ArapSolver {
         } else {
           m.x.swap(m.g);  // g is rewritten by the next global step
         }
-        En = local_step(m.x.data(), nullptr, !aa || first_from_guess);  // x solves the system for B unless accelerated
+        // x solves the system for B unless accelerated
+        En = local_step(m.x.data(), nullptr, m.energy_from_solve && (!aa || first_from_guess));
         if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
           std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
           local_step(m.x.data());

@@ -167,6 +167,11 @@ TEST_CASE("ARAP bad input: options out of range are named, on every compute path
       {"lbfgs_memory", [](ArapOptions& o) { o.lbfgs_memory = 0; }},
       {"threads", [](ArapOptions& o) { o.threads = -2; }},
       {"degenerate_tolerance", [](ArapOptions& o) { o.degenerate_tolerance = std::nan(""); }},
+      // enumerators from outside their range (the previous code solved with identity rotations)
+      {"rotation_method", [](ArapOptions& o) { o.rotation_method = static_cast<deform::RotationMethod>(9); }},
+      {"energy", [](ArapOptions& o) { o.energy = static_cast<deform::ArapEnergy>(7); }},
+      {"acceleration", [](ArapOptions& o) { o.acceleration = static_cast<deform::ArapAcceleration>(5); }},
+      {"initial_rotations", [](ArapOptions& o) { o.initial_rotations = static_cast<deform::ArapInitialRotations>(-1); }},
   };
   for (const Case& c : cases) {
     ArapOptions o;

@@ -87,10 +87,21 @@ inline bool tet_cotangent_weights(const Eigen::Vector3d p[4], double rel_tol, do
 
 /// Weights of the edges of one simplex (triangle in Dim 2/3, tet in 3D).
 template <int Dim>
-bool simplex_cotangent_weights(int nv, const Eigen::Matrix<double, Dim, 1>* p, double rel_tol, double* w) {
-  if (nv == 3) return triangle_cotangent_weights<Dim>(p, rel_tol, w);
+bool simplex_cotangent_weights(int nv, const Eigen::Matrix<double, Dim, 1>* p_in, double rel_tol, double* w) {
+  // Scaled by a power of two to unit size first: exact, so the weights are
+  // those of the unscaled simplex, but the test's squares and cross products
+  // (3D triangles: fourth powers) neither overflow nor underflow, whatever
+  // the mesh's units (a review saw 3D triangles at 1e80 called degenerate).
+  Eigen::Matrix<double, Dim, 1> p[4];
+  double size = 0;
+  for (int c = 0; c < nv; ++c) size = std::max(size, p_in[c].cwiseAbs().maxCoeff());
+  const int e = size > 0 && std::isfinite(size) ? std::ilogb(size) : 0;
+  for (int c = 0; c < nv; ++c) p[c] = p_in[c] * std::ldexp(1.0, -e);
+  if (nv == 3) return triangle_cotangent_weights<Dim>(p, rel_tol, w);  // dimensionless
   if constexpr (Dim == 3) {
-    return tet_cotangent_weights(p, rel_tol, w);
+    const bool ok = tet_cotangent_weights(p, rel_tol, w);  // weights scale as length
+    for (int k = 0; k < 6; ++k) w[k] = std::ldexp(w[k], e);
+    return ok;
   } else {
     return false;
   }
