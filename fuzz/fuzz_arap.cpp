@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "fuzz_check.hpp"
@@ -102,7 +103,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // 16 eps times their size (term_size) at both iterates bounds that
     // rounding. The iterates come from solving again with fewer iterations,
     // which must repeat the history exactly.
-    const double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
+    // Coordinates near 1e300 overflow these squares, and an initial guess
+    // there has no finite energy (NaN from inf - inf): the bound is then
+    // infinite, not NaN, since the history cannot be judged past double's range.
+    double scale = std::abs(r.initial_energy) + V.squaredNorm() + targets.squaredNorm();
+    if (!(scale <= std::numeric_limits<double>::max())) scale = std::numeric_limits<double>::infinity();
     const double rounding = 64 * 2.2e-16 / std::max(solver.rcond(), 1e-300);
     const double relative = 1e-9 + rounding;
     const double size = U.squaredNorm();
