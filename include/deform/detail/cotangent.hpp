@@ -15,6 +15,8 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "deform/detail/unit_scale.hpp"
+
 namespace deform::detail {
 
 /// Edge e of a triangle joins corners kTriangleEdges[e]; it is opposite corner e.
@@ -88,14 +90,11 @@ inline bool tet_cotangent_weights(const Eigen::Vector3d p[4], double rel_tol, do
 /// Weights of the edges of one simplex (triangle in Dim 2/3, tet in 3D).
 template <int Dim>
 bool simplex_cotangent_weights(int nv, const Eigen::Matrix<double, Dim, 1>* p_in, double rel_tol, double* w) {
-  // Scaled by a power of two to unit size first: exact, so the weights are
-  // those of the unscaled simplex, but the test's squares and cross products
-  // (3D triangles: fourth powers) neither overflow nor underflow, whatever
-  // the mesh's units (a review saw 3D triangles at 1e80 called degenerate).
+  // Scaled to unit size first (detail/unit_scale.hpp): the same weights, but
+  // the degeneracy test's fourth powers (3D triangles) do not overflow (a
+  // review saw 3D triangles at 1e80 all called degenerate).
   Eigen::Matrix<double, Dim, 1> p[4];
-  double size = 0;
-  for (int c = 0; c < nv; ++c) size = std::max(size, p_in[c].cwiseAbs().maxCoeff());
-  const int e = size > 0 && std::isfinite(size) ? std::ilogb(size) : 0;
+  const int e = unit_exponent(p_in, nv);
   for (int c = 0; c < nv; ++c) p[c] = p_in[c] * std::ldexp(1.0, -e);
   if (nv == 3) return triangle_cotangent_weights<Dim>(p, rel_tol, w);  // dimensionless
   if constexpr (Dim == 3) {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "deform/detail/guard.hpp"
+#include "deform/detail/unit_scale.hpp"
 #include "deform/status.hpp"
 
 namespace deform::mesh {
@@ -119,8 +120,8 @@ std::vector<int> unreferenced_vertices(const Eigen::MatrixBase<DF>& F, Eigen::In
 /// Triangles of zero area, ascending: a repeated index, a non-finite corner,
 /// or twice the area <= relative_tolerance * (longest edge)^2 (collinear
 /// corners; the default catches exact and rounding-level collinearity). The
-/// test is scale-free: each triangle is scaled by a power of two to unit
-/// size first, so huge and tiny triangles are judged by their shape.
+/// test is scale-free: each triangle is scaled to unit size first
+/// (detail/unit_scale.hpp), so huge and tiny triangles are judged by shape.
 /// V: #V by 3 or #V by 2 (a planar mesh), F: #F by 3.
 template <class DV, class DF>
 std::vector<int> degenerate_faces(const Eigen::MatrixBase<DV>& V, const Eigen::MatrixBase<DF>& F,
@@ -137,12 +138,9 @@ std::vector<int> degenerate_faces(const Eigen::MatrixBase<DV>& V, const Eigen::M
     const auto a = F(f, 0), b = F(f, 1), c = F(f, 2);
     bool bad = a == b || b == c || a == c;
     if (!bad) {
-      Eigen::Vector3d pa = corner(a), pb = corner(b), pc = corner(c);
-      const double size = std::max({pa.cwiseAbs().maxCoeff(), pb.cwiseAbs().maxCoeff(), pc.cwiseAbs().maxCoeff()});
-      if (size > 0 && std::isfinite(size)) {
-        const double unit = std::ldexp(1.0, -std::ilogb(size));
-        pa *= unit, pb *= unit, pc *= unit;
-      }
+      Eigen::Vector3d q[3] = {corner(a), corner(b), corner(c)};
+      const double unit = std::ldexp(1.0, -deform::detail::unit_exponent(q, 3));
+      const Eigen::Vector3d pa = q[0] * unit, pb = q[1] * unit, pc = q[2] * unit;
       const double l2 = std::max({(pb - pa).squaredNorm(), (pc - pb).squaredNorm(), (pa - pc).squaredNorm()});
       const double area2 = (pb - pa).cross(pc - pa).norm();
       bad = !std::isfinite(area2) || !std::isfinite(l2) || area2 <= relative_tolerance * l2;
