@@ -1,6 +1,6 @@
 // ARAP benchmark: precompute, time per iteration (simplicial vs supernodal),
 // the CHOLMOD-solve floor, iterations and time to a 1e-6 relative energy
-// change (plain, Anderson and L-BFGS) with each acceleration's time per
+// change (plain, Anderson, L-BFGS, Nesterov) with each acceleration's time per
 // iteration against plain's, and the cost of changing the handles. Writes
 // CSVs into --out DIR, and the scenes (binary) for bench/peer_igl_arap.py,
 // which runs libigl on the same meshes, handles, start and iteration count.
@@ -182,17 +182,18 @@ int main(int argc, char** argv) {
                   1e3 * default_iter, own_ratio, default_iter / cholmod_floor, cholmod_mode, 1e3 * cholmod_floor);
       floor_csv.row(kind, nV, default_iter, own_floor, own_ratio, cholmod_floor, cholmod_mode, default_iter / cholmod_floor);
 
-      // Plain, Anderson and L-BFGS to the 1e-6 tolerance, with the better mode.
+      // Plain, Anderson, L-BFGS and Nesterov to the 1e-6 tolerance, with the better mode.
       // Iteration caps keep the default run within its budget; a capped plain
       // run makes the reported speed-up a lower bound.
       const int cap = args.quick() ? 1000 : nV <= 20000 ? 25000 : nV <= 200000 ? 300 : 100;
       const deform::ArapAcceleration methods[] = {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson,
-                                                  deform::ArapAcceleration::Lbfgs};
-      const char* method_names[] = {"plain", "anderson", "lbfgs"};
-      deform::ArapSolver<double, 3> solvers[3];
-      deform::ArapResult to_tol[3];
+                                                  deform::ArapAcceleration::Lbfgs, deform::ArapAcceleration::Nesterov};
+      const char* method_names[] = {"plain", "anderson", "lbfgs", "nesterov"};
+      constexpr int kMethods = 4;
+      deform::ArapSolver<double, 3> solvers[kMethods];
+      deform::ArapResult to_tol[kMethods];
       Eigen::MatrixXd U_K;
-      for (int a = 0; a < 3; ++a) {
+      for (int a = 0; a < kMethods; ++a) {
         deform::ArapOptions o;
         best->apply(o);
         o.acceleration = methods[a];
@@ -221,16 +222,16 @@ int main(int argc, char** argv) {
         }
       }
       // Time per iteration of each method against plain's: solves of
-      // kSteady iterations, the three methods in turn, 21 rounds up to 20k
+      // kSteady iterations, the methods in turn, 21 rounds up to 20k
       // vertices (where a round takes milliseconds), 7 to 200k; per solve the
       // median over its iterations (the first, which starts from the rest
       // pose, left out), then the median over rounds. Interleaving keeps
       // machine-load drift out of the ratios.
       {
         const int kSteady = nV <= 200000 ? 30 : 10, rounds = nV <= 20000 ? 21 : nV <= 200000 ? 7 : 3;
-        std::vector<double> per[3];
+        std::vector<double> per[kMethods];
         for (int round = 0; round < rounds; ++round)
-          for (int a = 0; a < 3; ++a) {
+          for (int a = 0; a < kMethods; ++a) {
             deform::ArapOptions o;
             best->apply(o);
             o.acceleration = methods[a];
@@ -244,7 +245,7 @@ int main(int argc, char** argv) {
             per[a].push_back(bench::median(dt));
           }
         const double plain_per = bench::median(per[0]);
-        for (int a = 0; a < 3; ++a) {
+        for (int a = 0; a < kMethods; ++a) {
           const deform::ArapResult& r = to_tol[a];
           const double p = bench::median(per[a]);
           const double fewer = static_cast<double>(to_tol[0].iterations) / r.iterations;

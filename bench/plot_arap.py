@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Charts for bench_arap + peer_igl_arap.py, from the CSVs in --out DIR:
   arap_energy_time_<mesh>_<n>.png: energy against wall time (ours plain,
-      ours Anderson, ours L-BFGS, libigl), log-log;
+      ours Anderson, ours L-BFGS, ours Nesterov, libigl), log-log;
   arap_iteration_time.png: time per iteration against mesh size (log-log).
 Run with /usr/bin/python3 (matplotlib)."""
 import argparse
@@ -38,7 +38,7 @@ def main():
     scenes = sorted({(m, n) for m, n, _ in hist})
     for m, n in scenes:
         plt.figure(figsize=(6, 4))
-        for label in ("ours plain", "ours anderson", "ours lbfgs", "libigl"):
+        for label in ("ours plain", "ours anderson", "ours lbfgs", "ours nesterov", "libigl"):
             if (m, n, label) in hist:
                 t, e = hist[(m, n, label)]
                 plt.loglog(t, e, label=label)

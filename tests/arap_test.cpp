@@ -243,7 +243,8 @@ TEST_CASE("ARAP energies do not depend on where the mesh sits") {
   const auto h = arap_test::ends(V0, 1e-9, 4.0 - 1e-9);
   const Eigen::MatrixXd P0 = arap_test::targets(V0, h, 1e-9, 0.5, 0.8, 4.0);
   for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
-    for (auto acceleration : {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs}) {
+    for (auto acceleration :
+         {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs, deform::ArapAcceleration::Nesterov}) {
       ArapOptions o;
       o.energy = energy;
       o.acceleration = acceleration;

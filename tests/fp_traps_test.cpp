@@ -80,7 +80,8 @@ TEST_CASE("ARAP raises no floating-point exception on a jittered bent bar") {
     if (V(handles[k], 0) > 2) P(static_cast<Eigen::Index>(k), 1) += 1.0;
   }
   for (auto energy : {deform::ArapEnergy::Spokes, deform::ArapEnergy::SpokesAndRims, deform::ArapEnergy::Elements}) {
-    for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs}) {
+    for (auto acc : {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs,
+                     deform::ArapAcceleration::Nesterov}) {
       FpTraps traps;
       deform::ArapOptions opt;
       opt.energy = energy;

@@ -30,6 +30,7 @@
 
 #include "deform/detail/arap_anderson.hpp"
 #include "deform/detail/arap_lbfgs.hpp"
+#include "deform/detail/arap_nesterov.hpp"
 #include "deform/detail/arap_operator.hpp"
 #include "deform/detail/cholmod.hpp"
 #include "deform/detail/cotangent.hpp"
@@ -69,9 +70,12 @@ enum class ArapInitialRotations {
 enum class ArapAcceleration {
   None,     ///< plain local-global (monotone)
   Anderson,  ///< Anderson acceleration with an energy safeguard (Peng et al. 2018), still monotone
-  Lbfgs      ///< L-BFGS with the global step as the initial inverse Hessian (Liu et al. 2017) and an
+  Lbfgs,     ///< L-BFGS with the global step as the initial inverse Hessian (Liu et al. 2017) and an
              ///< Armijo backtracking line search that falls back to the plain step: monotone, no
              ///< extra solve
+  Nesterov   ///< Nesterov momentum with function restart (O'Donoghue & Candes 2015): one pass over
+             ///< three vectors an iteration, monotone (a step that raises E falls back to the plain
+             ///< one); the tolerance is tested on a plain step
 };
 
 /// Settings of ArapSolver::compute (and of its solves); every field has its default.
@@ -87,7 +91,10 @@ struct ArapOptions {
   /// more time per iteration across bench runs), and after any given number
   /// of iterations a lower energy than plain local-global or libigl. It may
   /// settle in a different, lower local minimum than plain; None is plain
-  /// local-global, the iteration libigl runs.
+  /// local-global, the iteration libigl runs. Nesterov: about as fast to a
+  /// tolerance (5x to 29x fewer iterations than plain on the same scenes,
+  /// for 4% to 8% more time per iteration in a one-off run), and the
+  /// cheapest per iteration; it stops only on a plain step's drop.
   ArapAcceleration acceleration = ArapAcceleration::Lbfgs;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
@@ -147,7 +154,8 @@ struct ArapResult {
   std::vector<double> energy_history; ///< energy after each iteration
   std::vector<double> time_history;   ///< seconds since solve() began, after each iteration
   int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard; L-BFGS line
-                                      ///< searches that ended on the plain step
+                                      ///< searches that ended on the plain step; Nesterov restarts
+                                      ///< on a rise
 };
 
 namespace detail {
@@ -360,6 +368,7 @@ class ArapSolver {
     detail::WarmRotations<Scalar, Dim> warm;  // the last local step's rotations
     detail::Anderson<Scalar> aa;
     detail::Lbfgs<Scalar> lbfgs;
+    detail::Nesterov<Scalar> nesterov;
     Workspace ws;
   };
 
@@ -383,7 +392,7 @@ class ArapSolver {
     // enumerators cast from outside their range (a file, a binding)
     const auto within = [](auto e, auto last) { return int(e) >= 0 && int(e) <= int(last); };
     const char* bad_enum = !within(o.energy, ArapEnergy::Elements)                        ? "energy"
-                           : !within(o.acceleration, ArapAcceleration::Lbfgs)             ? "acceleration"
+                           : !within(o.acceleration, ArapAcceleration::Nesterov)             ? "acceleration"
                            : !within(o.cholmod_mode, CholmodMode::Supernodal)             ? "cholmod_mode"
                            : !within(o.ordering, CholmodOrdering::Metis)                  ? "ordering"
                            : !within(o.unhandled_components, UnhandledComponents::KeepInPlace) ? "unhandled_components"
@@ -498,6 +507,10 @@ class ArapSolver {
                                new_threads != m.threads);
     detail::Lbfgs<Scalar> new_lbfgs;
     if (reinit_lbfgs) new_lbfgs.init(static_cast<Eigen::Index>(m.x.size()), o.lbfgs_memory, new_threads);
+    const bool reinit_nesterov = new_options && o.acceleration == ArapAcceleration::Nesterov &&
+                                 (m.opts.acceleration != o.acceleration || new_threads != m.threads);
+    detail::Nesterov<Scalar> new_nesterov;
+    if (reinit_nesterov) new_nesterov.init(static_cast<Eigen::Index>(m.x.size()), new_threads);
     Workspace new_ws;
     if (new_threads != m.threads) new_ws.size_for(new_threads, m.op);
     std::vector<unsigned char> free_after = free_now;
@@ -533,6 +546,7 @@ class ArapSolver {
     m.llt.set_threads(new_threads);  // a split factor stays valid; its solves follow the option
     if (reinit_aa) std::swap(m.aa, new_aa);
     if (reinit_lbfgs) std::swap(m.lbfgs, new_lbfgs);
+    if (reinit_nesterov) std::swap(m.nesterov, new_nesterov);
     return Status(StatusCode::Ok, m.note);
   }
 
@@ -765,6 +779,7 @@ class ArapSolver {
       m.warm.reset(static_cast<std::size_t>(m.op.n_cells));
       if (o.acceleration == ArapAcceleration::Anderson) m.aa.init(static_cast<Eigen::Index>(nd), o.anderson_window);
       if (o.acceleration == ArapAcceleration::Lbfgs) m.lbfgs.init(static_cast<Eigen::Index>(nd), o.lbfgs_memory, threads);
+      if (o.acceleration == ArapAcceleration::Nesterov) m.nesterov.init(static_cast<Eigen::Index>(nd), threads);
       if (nv != 3) return;
       // Triangles per edge of the problem, counted on L's slots (no sort).
       std::vector<unsigned char> uses(m.op.L.idx.size(), 0);
@@ -1060,8 +1075,10 @@ class ArapSolver {
 
     const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
     const bool lbfgs = m.opts.acceleration == ArapAcceleration::Lbfgs;
+    const bool nesterov = m.opts.acceleration == ArapAcceleration::Nesterov;
     if (aa) m.aa.reset();
     if (lbfgs) m.lbfgs.reset();
+    if (nesterov) m.nesterov.restart();
     // Warm starts begin from the identity so that a solve's result depends
     // on its inputs only, not on earlier solves.
     m.warm.reset(static_cast<std::size_t>(op.n_cells));
@@ -1104,22 +1121,31 @@ class ArapSolver {
       if (!s.ok()) return s;
       const bool first_from_guess = guess_start && it == 0;
       double En;
+      bool momentum = false;  // a Nesterov step with beta > 0
       if (lbfgs && !first_from_guess) {
         En = lbfgs_iteration(E, res);
       } else {
         if (aa && !first_from_guess) {
           m.aa.step(m.g.data(), m.x.data());
+        } else if (nesterov && !first_from_guess) {
+          momentum = m.nesterov.extrapolate(m.g, m.x.data()) > 0;
         } else {
           m.x.swap(m.g);  // g is rewritten by the next global step
         }
         // x solves the system for B unless accelerated
-        En = local_step(m.x.data(), nullptr, m.energy_from_solve && (!aa || first_from_guess));
+        const bool accelerated = momentum || (aa && !first_from_guess);
+        En = local_step(m.x.data(), nullptr, m.energy_from_solve && !accelerated);
         if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
           std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
           local_step(m.x.data());
           s = global_step();
           if (!s.ok()) return s;
           std::copy(m.g.begin(), m.g.end(), m.x.begin());
+          En = local_step(m.x.data());
+        } else if (momentum && !(En <= E)) {  // restart: the plain step G(x) never raises E
+          ++res.rejected_accelerations;
+          momentum = false;
+          m.nesterov.fall_back(m.x);
           En = local_step(m.x.data());
         } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
           ++res.rejected_accelerations;
@@ -1138,6 +1164,12 @@ class ArapSolver {
       E = En;
       if (m.opts.on_iteration && !m.opts.on_iteration(res.iterations, En, res.time_history.back())) break;
       if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
+        // A momentum step can stall where the energy turns; the next
+        // (plain) step decides.
+        if (momentum) {
+          m.nesterov.restart();
+          continue;
+        }
         res.converged = true;
         break;
       }

@@ -173,7 +173,8 @@ TEST_CASE("ARAP: solves allocate only their result with every acceleration and t
   const int extra = 20 * 121 + 60;  // the middle of the grid (121 vertices a row)
   REQUIRE(std::find(h.begin(), h.end(), extra) == h.end());
   for (const auto acceleration :
-       {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs})
+       {deform::ArapAcceleration::None, deform::ArapAcceleration::Anderson, deform::ArapAcceleration::Lbfgs,
+        deform::ArapAcceleration::Nesterov})
     for (int setup = 0; setup < kSetups; ++setup) {  // one thread; two (the split factor); one, supernodal
       deform::ArapOptions o;
       o.acceleration = acceleration;

@@ -188,7 +188,8 @@ TEST_CASE("ARAP: the first local step fits the guess's rotations, never above th
   const Eigen::MatrixXd P = s.targets(s.h);
   for (auto start : {deform::ArapInitialRotations::FromGuess, deform::ArapInitialRotations::FromTargets})
     for (auto energy : {ArapEnergy::Spokes, ArapEnergy::SpokesAndRims, ArapEnergy::Elements})
-      for (auto acceleration : {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs}) {
+      for (auto acceleration :
+           {deform::ArapAcceleration::None, deform::ArapAcceleration::Lbfgs, deform::ArapAcceleration::Nesterov}) {
         ArapOptions o = fixed_iterations(10);
         o.energy = energy;
         o.initial_rotations = start;

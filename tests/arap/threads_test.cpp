@@ -60,6 +60,8 @@ TEST_CASE("ARAP: two threads give the one-thread result (triangles, tets, float)
   compare_thread_counts<float>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-4);
   // L-BFGS's passes over its pairs split in two as well.
   compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-7, deform::ArapAcceleration::Lbfgs);
+  // So do Nesterov's extrapolations.
+  compare_thread_counts<double>(V, F, deform::ArapEnergy::SpokesAndRims, 1e-7, deform::ArapAcceleration::Nesterov);
   Eigen::MatrixXd T;
   Eigen::MatrixXi E;
   deform::mesh::make_tet_box(40, 24, 24, 4.0, 2.4, 2.4, T, E);  // 25,625 vertices

@@ -102,7 +102,7 @@ namespace {
 /// tolerance's slack).
 template <class Scalar, int Dim>
 void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                         const std::vector<int>& h, const Eigen::MatrixXd& P, ArapEnergy energy, int min_speedup) {
+                         const std::vector<int>& h, const Eigen::MatrixXd& P, ArapEnergy energy, double min_speedup) {
   using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   ArapOptions o;
   o.energy = energy;
@@ -129,12 +129,26 @@ void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V
   // one's replacement) lowers it in exact arithmetic: only rounding may show.
   const double noise = (sizeof(Scalar) == 4 ? 1e-5 : 1e-12) * rl.initial_energy;
   CHECK(arap_test::max_increase(rl.energy_history) <= noise);
-  CHECK(rl.iterations * min_speedup <= rp.iterations);
+  CHECK(rl.iterations * min_speedup <= static_cast<double>(rp.iterations));
   CHECK(rl.energy <= rp.energy * (1 + 1e-3));
   // The reported energy is the returned U's.
   CHECK(fast.energy(Ul) == Approx(rl.energy).epsilon(1e-4));
   for (std::size_t k = 0; k < h.size(); ++k)
     CHECK((Ul.row(h[k]) - Ps.row(static_cast<Eigen::Index>(k))).norm() == 0);
+  if (acceleration == ArapAcceleration::Nesterov) {
+    // Its tolerance is tested on a plain step: one more from the result
+    // lowers the energy by less than the tolerance.
+    o.acceleration = ArapAcceleration::None;
+    o.max_iterations = 1;
+    o.tolerance = 0;
+    REQUIRE(plain.compute(Vs, F, h, o).info().ok());
+    MatX U1 = Ul;
+    const auto r1 = plain.solve(Ps, U1);
+    REQUIRE(r1.status.ok());
+    // Slack for the energy's rounding; a stop where momentum stalled leaves
+    // a plain step that drops far more (1e-4 on the bench's 10k grid).
+    CHECK(r1.initial_energy - r1.energy <= (sizeof(Scalar) == 4 ? 2e-6 : 1.2e-6) * r1.initial_energy);
+  }
 }
 
 }  // namespace
@@ -148,27 +162,30 @@ TEST_CASE("ARAP Anderson: monotone, at least 3x fewer iterations, no higher ener
   check_against_plain<double, 3>(ArapAcceleration::Anderson, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
 }
 
-TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
-  const ArapAcceleration lbfgs = ArapAcceleration::Lbfgs;
+namespace {
+
+/// check_against_plain on a twisted tube (two energies, float), a bent grid,
+/// a tet bar and a 2D strip.
+void check_bench_shapes(ArapAcceleration acceleration) {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
   deform::mesh::make_tube(12, 24, 0.5, 6.0, V, F);
   auto h = arap_test::ends(V, 1e-9, 6.0 - 1e-9);
   Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.5, 0.8, 6.0);
-  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
-  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::Spokes, 3);
-  check_against_plain<float, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(acceleration, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(acceleration, V, F, h, P, ArapEnergy::Spokes, 3);
+  check_against_plain<float, 3>(acceleration, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
 
   deform::mesh::make_grid(40, 10, 4.0, 1.0, V, F, {0.2, 0.1, 7});
   h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
   P = arap_test::targets(V, h, 1e-9, 0.0, 0.9, 4.0);
-  check_against_plain<double, 3>(lbfgs, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
+  check_against_plain<double, 3>(acceleration, V, F, h, P, ArapEnergy::SpokesAndRims, 3);
 
   Eigen::MatrixXi T;
   deform::mesh::make_tet_box(10, 3, 3, 4.0, 1.0, 1.0, V, T, {0.1, 0, 2});
   h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
   P = arap_test::targets(V, h, 1e-9, 0.8, 0.6, 4.0);
-  check_against_plain<double, 3>(lbfgs, V, T, h, P, ArapEnergy::Elements, 3);
+  check_against_plain<double, 3>(acceleration, V, T, h, P, ArapEnergy::Elements, 3);
 
   // 2D: a strip bent in its plane by turning its right end.
   deform::mesh::make_grid(30, 6, 5.0, 1.0, V, F, {0.1, 0.2, 4});
@@ -180,59 +197,113 @@ TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy
     const Eigen::Vector2d p = V2.row(h[k]).transpose();
     P2.row(static_cast<Eigen::Index>(k)) = (p.x() > 1 ? Eigen::Vector2d(turn * (p - Eigen::Vector2d(5, 0)) + Eigen::Vector2d(4, 1.5)) : p).transpose();
   }
-  // Plain local-global needs only ~75 iterations here: ask for 2x.
-  check_against_plain<double, 2>(lbfgs, V2, F, h, P2, ArapEnergy::SpokesAndRims, 2);
-  check_against_plain<float, 2>(lbfgs, V2, F, h, P2, ArapEnergy::Elements, 2);
+  // Plain local-global needs only ~75 iterations here: ask for 2x, and 1.5x
+  // of Nesterov, whose momentum k / (k + 3) takes iterations to build up.
+  const double short_speedup = acceleration == ArapAcceleration::Nesterov ? 1.5 : 2;
+  check_against_plain<double, 2>(acceleration, V2, F, h, P2, ArapEnergy::SpokesAndRims, short_speedup);
+  check_against_plain<float, 2>(acceleration, V2, F, h, P2, ArapEnergy::Elements, short_speedup);
 }
 
-TEST_CASE("ARAP L-BFGS: rigid handle motions stay rigid, switching to it keeps the factor") {
+}  // namespace
+
+TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
+  check_bench_shapes(ArapAcceleration::Lbfgs);
+}
+
+TEST_CASE("ARAP Nesterov: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
+  check_bench_shapes(ArapAcceleration::Nesterov);
+}
+
+// Momentum can carry the energy through a near-flat stretch before it turns,
+// where a step drops less than the tolerance while a plain step from the
+// same point drops far more (a prototype of this scheme stopped so on this
+// grid, 4% above the minimum). solve() tests the tolerance on plain steps.
+TEST_CASE("ARAP Nesterov: stops where a plain step lowers the energy by less than the tolerance (10k grid)") {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
-  deform::mesh::make_tube(10, 16, 0.5, 4.0, V, F);
+  deform::mesh::make_grid(200, 50, 4.0, 1.0, V, F, {0.2, 0.1, 1});
   const auto h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
-  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  const Eigen::MatrixXd W = V * Q.transpose();
-  Eigen::MatrixXd Pr(static_cast<Eigen::Index>(h.size()), 3);
-  for (std::size_t k = 0; k < h.size(); ++k) Pr.row(static_cast<Eigen::Index>(k)) = W.row(h[k]);
+  // bench_arap's grid: the right end turned by 0.8 about y and lifted.
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(h.size()), 3);
+  const Eigen::Matrix3d bend = Eigen::AngleAxisd(-0.8, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (std::size_t k = 0; k < h.size(); ++k) {
+    const Eigen::Vector3d p = V.row(h[k]).transpose();
+    P.row(static_cast<Eigen::Index>(k)) =
+        (p.x() > 1 ? Eigen::Vector3d(bend * (p - Eigen::Vector3d(4, 0, 0)) + Eigen::Vector3d(3.2, 0, 1.6)) : p).transpose();
+  }
   ArapOptions o;
-  o.max_iterations = 300;
-  o.tolerance = 0;
-  o.acceleration = ArapAcceleration::Lbfgs;
+  o.acceleration = ArapAcceleration::Nesterov;
+  o.max_iterations = 5000;
+  o.tolerance = 1e-6;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   Eigen::MatrixXd U = V;
-  const auto r = solver.solve(Pr, U);
+  const auto r = solver.solve(P, U);
   REQUIRE(r.status.ok());
-  CHECK((U - W).cwiseAbs().maxCoeff() < 1e-7);
-  CHECK(r.energy <= 1e-12 * r.initial_energy);
+  CHECK(r.converged);
   CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
-
-  // Same mesh, plain first, then L-BFGS by a second compute(): no new
-  // factorization, and the same result as a solver built for L-BFGS.
-  const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.2, 0.5, 4.0);
-  o.max_iterations = 40;
   o.acceleration = ArapAcceleration::None;
-  ArapSolver<double, 3> switched;
-  REQUIRE(switched.compute(V, F, h, o).info().ok());
-  o.acceleration = ArapAcceleration::Lbfgs;
-  o.lbfgs_memory = 6;
-  REQUIRE(switched.compute(V, F, h, o).info().ok());
-  CHECK(switched.factorizations() == 1);
-  ArapSolver<double, 3> fresh;
-  REQUIRE(fresh.compute(V, F, h, o).info().ok());
-  Eigen::MatrixXd Us = V, Uf = V;
-  const auto rs = switched.solve(P, Us);
-  const auto rf = fresh.solve(P, Uf);
-  REQUIRE(rs.status.ok());
-  REQUIRE(rf.status.ok());
-  CHECK((Us - Uf).cwiseAbs().maxCoeff() <= 1e-12);
-  CHECK(rs.iterations == rf.iterations);
-  // Solving again from the same start gives the same result: nothing
-  // carries over from the last solve's pairs.
-  Eigen::MatrixXd Ua = V;
-  const auto ra = switched.solve(P, Ua);
-  CHECK((Ua - Us).cwiseAbs().maxCoeff() == 0);
-  CHECK(ra.energy == rs.energy);
+  o.max_iterations = 1;
+  o.tolerance = 0;
+  REQUIRE(solver.compute(V, F, h, o).info().ok());
+  const auto r1 = solver.solve(P, U);
+  REQUIRE(r1.status.ok());
+  INFO("Nesterov: " << r.iterations << " iterations, E " << r.energy << "; a plain step from there drops "
+                    << (r1.initial_energy - r1.energy) / r1.initial_energy);
+  CHECK(r1.initial_energy - r1.energy <= 1.2e-6 * r1.initial_energy);
+}
+
+TEST_CASE("ARAP L-BFGS and Nesterov: rigid handle motions stay rigid, switching to them keeps the factor") {
+  for (const ArapAcceleration acceleration : {ArapAcceleration::Lbfgs, ArapAcceleration::Nesterov}) {
+    INFO("acceleration " << static_cast<int>(acceleration));
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    deform::mesh::make_tube(10, 16, 0.5, 4.0, V, F);
+    const auto h = arap_test::ends(V, 1e-9, 4.0 - 1e-9);
+    const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    const Eigen::MatrixXd W = V * Q.transpose();
+    Eigen::MatrixXd Pr(static_cast<Eigen::Index>(h.size()), 3);
+    for (std::size_t k = 0; k < h.size(); ++k) Pr.row(static_cast<Eigen::Index>(k)) = W.row(h[k]);
+    ArapOptions o;
+    o.max_iterations = 300;
+    o.tolerance = 0;
+    o.acceleration = acceleration;
+    ArapSolver<double, 3> solver;
+    REQUIRE(solver.compute(V, F, h, o).info().ok());
+    Eigen::MatrixXd U = V;
+    const auto r = solver.solve(Pr, U);
+    REQUIRE(r.status.ok());
+    CHECK((U - W).cwiseAbs().maxCoeff() < 1e-7);
+    CHECK(r.energy <= 1e-12 * r.initial_energy);
+    CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
+
+    // Same mesh, plain first, then the acceleration by a second compute(): no new
+    // factorization, and the same result as a solver built for it.
+    const Eigen::MatrixXd P = arap_test::targets(V, h, 1e-9, 1.2, 0.5, 4.0);
+    o.max_iterations = 40;
+    o.acceleration = ArapAcceleration::None;
+    ArapSolver<double, 3> switched;
+    REQUIRE(switched.compute(V, F, h, o).info().ok());
+    o.acceleration = acceleration;
+    o.lbfgs_memory = 6;
+    REQUIRE(switched.compute(V, F, h, o).info().ok());
+    CHECK(switched.factorizations() == 1);
+    ArapSolver<double, 3> fresh;
+    REQUIRE(fresh.compute(V, F, h, o).info().ok());
+    Eigen::MatrixXd Us = V, Uf = V;
+    const auto rs = switched.solve(P, Us);
+    const auto rf = fresh.solve(P, Uf);
+    REQUIRE(rs.status.ok());
+    REQUIRE(rf.status.ok());
+    CHECK((Us - Uf).cwiseAbs().maxCoeff() <= 1e-12);
+    CHECK(rs.iterations == rf.iterations);
+    // Solving again from the same start gives the same result: nothing
+    // carries over from the last solve's pairs.
+    Eigen::MatrixXd Ua = V;
+    const auto ra = switched.solve(P, Ua);
+    CHECK((Ua - Us).cwiseAbs().maxCoeff() == 0);
+    CHECK(ra.energy == rs.energy);
+  }
 }
 
 TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, same as fixing them") {
