@@ -78,7 +78,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   deform::ArapOptions options;
   options.energy = static_cast<deform::ArapEnergy>(in.byte() % 3);
   options.max_iterations = in.integer(0, 8);
-  options.acceleration = in.byte() % 2 ? deform::ArapAcceleration::Anderson : deform::ArapAcceleration::None;
+  // Odd bytes: Anderson, as before L-BFGS and Nesterov were added; even ones
+  // now pick among None, L-BFGS and Nesterov.
+  const unsigned char accel = in.byte();
+  options.acceleration = accel % 2        ? deform::ArapAcceleration::Anderson
+                         : accel % 8 == 2 ? deform::ArapAcceleration::Lbfgs
+                         : accel % 8 == 4 ? deform::ArapAcceleration::Nesterov
+                                          : deform::ArapAcceleration::None;
   if (in.byte() % 2) options.unhandled_components = deform::UnhandledComponents::KeepInPlace;
 
   solver.compute(V, F, handles, options);

@@ -3,7 +3,7 @@
 # does nothing when they are already there). Needs root or sudo.
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libsuitesparse-dev libopenblas-dev
-          catch2 libbenchmark-dev python3-matplotlib clang libfuzzer-14-dev doxygen)
+          catch2 libbenchmark-dev python3-matplotlib clang libfuzzer-14-dev libclang-rt-14-dev doxygen)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

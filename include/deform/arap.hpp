@@ -91,10 +91,11 @@ struct ArapOptions {
   /// more time per iteration across bench runs), and after any given number
   /// of iterations a lower energy than plain local-global or libigl. It may
   /// settle in a different, lower local minimum than plain; None is plain
-  /// local-global, the iteration libigl runs. Nesterov: about as fast to a
-  /// tolerance (5x to 29x fewer iterations than plain on the same scenes,
-  /// for 4% to 8% more time per iteration in a one-off run), and the
-  /// cheapest per iteration; it stops only on a plain step's drop.
+  /// local-global, the iteration libigl runs. Nesterov: close to L-BFGS in
+  /// time to a tolerance (5.1x to 29x fewer iterations than plain on the
+  /// same scenes, for 0% to 6% more time per iteration in the bench's AMD
+  /// EPYC run), the cheapest accelerated iteration; it stops only on a
+  /// plain step's drop.
   ArapAcceleration acceleration = ArapAcceleration::Lbfgs;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
