@@ -2,7 +2,7 @@
 //
 //   deform-arap in.obj --fix "y<0.1" --move "y>0.9" --by 0,0.2,0 [--rotate 1,0,0,45]
 //               [--energy spokes|spokes-and-rims|elements] [--iterations N]
-//               [--tolerance T] [--acceleration none|anderson|lbfgs] [--keep-unhandled] -o out.obj
+//               [--tolerance T] [--acceleration none|anderson|lbfgs|nesterov] [--keep-unhandled] -o out.obj
 //
 // Selections: "x<0.1", "y>=0.9", "z<0.5" compare a coordinate normalised to the
 // bounding box (0 = min, 1 = max); "abs:x<1.5" compares the raw coordinate;
@@ -23,7 +23,7 @@ namespace {
 const char* kUsage =
     "usage: deform-arap IN.obj --fix SEL [--move SEL --by DX,DY,DZ [--rotate AX,AY,AZ,DEG]]\n"
     "                   [--energy spokes|spokes-and-rims|elements] [--iterations N]\n"
-    "                   [--tolerance T] [--acceleration none|anderson|lbfgs] [--keep-unhandled] -o OUT.obj\n"
+    "                   [--tolerance T] [--acceleration none|anderson|lbfgs|nesterov] [--keep-unhandled] -o OUT.obj\n"
     "\n"
     "Deforms IN.obj as rigidly as possible: the --fix vertices stay, the --move vertices are\n"
     "rotated about their centroid by --rotate (axis, degrees), then translated by --by.\n"
@@ -71,6 +71,7 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
       if (v == "none") cli.options.acceleration = deform::ArapAcceleration::None;
       else if (v == "anderson") cli.options.acceleration = deform::ArapAcceleration::Anderson;
       else if (v == "lbfgs") cli.options.acceleration = deform::ArapAcceleration::Lbfgs;
+      else if (v == "nesterov") cli.options.acceleration = deform::ArapAcceleration::Nesterov;
       else return "--acceleration: unknown method '" + v + "'";
     } else if (a == "--keep-unhandled") {
       cli.options.unhandled_components = deform::UnhandledComponents::KeepInPlace;

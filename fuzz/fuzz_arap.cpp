@@ -78,8 +78,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   deform::ArapOptions options;
   options.energy = static_cast<deform::ArapEnergy>(in.byte() % 3);
   options.max_iterations = in.integer(0, 8);
-  // Odd bytes: Anderson, as before L-BFGS and Nesterov were added; even ones
-  // now pick among None, L-BFGS and Nesterov.
+  // Odd bytes: Anderson, as before L-BFGS and Nesterov were added (every
+  // committed regress_* input has one here); even ones now pick among None,
+  // L-BFGS and Nesterov (of the seeds, only seed_13 moved, to L-BFGS).
   const unsigned char accel = in.byte();
   options.acceleration = accel % 2        ? deform::ArapAcceleration::Anderson
                          : accel % 8 == 2 ? deform::ArapAcceleration::Lbfgs

@@ -145,8 +145,7 @@ void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V
     MatX U1 = Ul;
     const auto r1 = plain.solve(Ps, U1);
     REQUIRE(r1.status.ok());
-    // Slack for the energy's rounding; a stop where momentum stalled leaves
-    // a plain step that drops far more (1e-4 on the bench's 10k grid).
+    // Slack for the energy's rounding.
     CHECK(r1.initial_energy - r1.energy <= (sizeof(Scalar) == 4 ? 2e-6 : 1.2e-6) * r1.initial_energy);
   }
 }
@@ -210,14 +209,17 @@ TEST_CASE("ARAP L-BFGS: monotone, at least 3x fewer iterations, no higher energy
   check_bench_shapes(ArapAcceleration::Lbfgs);
 }
 
-TEST_CASE("ARAP Nesterov: monotone, at least 3x fewer iterations, no higher energy (tube, grid, tets, 2D, float)") {
+TEST_CASE("ARAP Nesterov: monotone, at least 3x fewer iterations (1.5x on a short 2D run), no higher energy (tube, grid, tets, 2D, float)") {
   check_bench_shapes(ArapAcceleration::Nesterov);
 }
 
 // Momentum can carry the energy through a near-flat stretch before it turns,
 // where a step drops less than the tolerance while a plain step from the
-// same point drops far more (a prototype of this scheme stopped so on this
-// grid, 4% above the minimum). solve() tests the tolerance on plain steps.
+// same point drops far more (a scratch prototype of this scheme stopped so
+// on this grid, 4% above the minimum). solve() tests the tolerance on plain
+// steps. The library's own run does not stall here (a reviewer's probe: a
+// stop on any step ends at iteration 662, the same shape), so this checks
+// the contract on the bench's scene; it does not reproduce the stall.
 TEST_CASE("ARAP Nesterov: stops where a plain step lowers the energy by less than the tolerance (10k grid)") {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;

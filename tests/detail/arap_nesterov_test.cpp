@@ -95,7 +95,7 @@ TEST_CASE("Nesterov extrapolation: y = g + k / (k + 3) (g - x_prev), restart, fa
   CHECK(y == std::vector<double>{9, 9, 9});
 }
 
-TEST_CASE("Nesterov with restart: monotone, far fewer iterations than plain, same minimiser") {
+TEST_CASE("Nesterov with restart: monotone, far fewer iterations than plain, ends no higher") {
   for (const double eps : {1e-2, 1e-3}) {
     Quadratic q{eps, Vec::Zero(200)};
     for (Eigen::Index i = 0; i < 200; ++i) q.b(i) = std::sin(0.05 * static_cast<double>(i)) + 0.3;

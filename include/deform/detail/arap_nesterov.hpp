@@ -31,7 +31,7 @@ namespace deform::detail {
 template <class Scalar>
 class Nesterov {
  public:
-  /// N unknowns; `threads` OpenMP threads for the pass (from kParallelFrom unknowns).
+  /// N unknowns; `threads` OpenMP threads for the pass (from kParallelFrom unknowns a thread).
   void init(Eigen::Index N, int threads) {
     plain_.assign(static_cast<std::size_t>(N), Scalar(0));
     threads_ = std::max(threads, 1);
@@ -48,13 +48,18 @@ class Nesterov {
     const double beta = static_cast<double>(k_) / (k_ + 3);
     const long n = static_cast<long>(plain_.size());
     const Scalar* gi = g.data();
-    const Scalar* x = plain_.data();  // x_prev: stale when k_ is 0, and then not read
+    const Scalar* x = plain_.data();
     const Scalar b = static_cast<Scalar>(beta);
-    const bool first = k_ == 0;
+    if (k_ == 0) {  // x_prev may be stale (even inf, after a failed solve): not read
+      std::copy(gi, gi + n, y);
+    } else {
+      // `if (parallel: ...)`: a bare if clause would turn off the simd part too.
 #ifdef _OPENMP
-#pragma omp parallel for simd num_threads(threads_) if (threads_ > 1 && n >= kParallelFrom) schedule(static)
+#pragma omp parallel for simd num_threads(threads_) if (parallel : threads_ > 1 && n >= kParallelFrom * threads_) \
+    schedule(static)
 #endif
-    for (long i = 0; i < n; ++i) y[i] = first ? gi[i] : gi[i] + b * (gi[i] - x[i]);
+      for (long i = 0; i < n; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
+    }
     plain_.swap(g);
     ++k_;
     return beta;
@@ -68,7 +73,8 @@ class Nesterov {
   }
 
  private:
-  // As Lbfgs's passes: the local step's threads wrote g's halves.
+  // Unknowns per thread from which the pass is split (as Lbfgs's two-thread
+  // passes: 2048 each way).
   static constexpr long kParallelFrom = 1 << 11;
   std::vector<Scalar> plain_;  // x_k, the last plain iterate G(y_{k-1})
   int threads_ = 1;
