@@ -52,11 +52,16 @@ class Nesterov {
     const Scalar b = static_cast<Scalar>(beta);
     if (k_ == 0) {  // x_prev may be stale (even inf, after a failed solve): not read
       std::copy(gi, gi + n, y);
-    } else {
-      // `if (parallel: ...)`: a bare if clause would turn off the simd part too.
+    } else if (threads_ > 1 && n >= kParallelFrom * threads_) {
+      // A parallel region only here: even with if (false) one allocates a
+      // team on every call (seen under the sanitizers' build).
 #ifdef _OPENMP
-#pragma omp parallel for simd num_threads(threads_) if (parallel : threads_ > 1 && n >= kParallelFrom * threads_) \
-    schedule(static)
+#pragma omp parallel for simd num_threads(threads_) schedule(static)
+#endif
+      for (long i = 0; i < n; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
+    } else {
+#ifdef _OPENMP
+#pragma omp simd
 #endif
       for (long i = 0; i < n; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
     }
