@@ -393,7 +393,7 @@ class ArapSolver {
     // enumerators cast from outside their range (a file, a binding)
     const auto within = [](auto e, auto last) { return int(e) >= 0 && int(e) <= int(last); };
     const char* bad_enum = !within(o.energy, ArapEnergy::Elements)                        ? "energy"
-                           : !within(o.acceleration, ArapAcceleration::Nesterov)             ? "acceleration"
+                           : !within(o.acceleration, ArapAcceleration::Nesterov)          ? "acceleration"
                            : !within(o.cholmod_mode, CholmodMode::Supernodal)             ? "cholmod_mode"
                            : !within(o.ordering, CholmodOrdering::Metis)                  ? "ordering"
                            : !within(o.unhandled_components, UnhandledComponents::KeepInPlace) ? "unhandled_components"

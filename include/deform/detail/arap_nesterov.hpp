@@ -22,10 +22,6 @@
 #include <algorithm>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 namespace deform::detail {
 
 template <class Scalar>
