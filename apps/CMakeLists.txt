@@ -32,6 +32,29 @@ if(DEFORM_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "iteration +5 +energy")
   cli_expect(cli_arap_rejects_bad_acceleration deform-arap 2 "--acceleration: unknown method 'newton'"
              ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05" --acceleration newton -o ${_work}/x.obj)
+  # Vertices that no face uses are no error; the default stopping rule ends the solve.
+  cli_expect(cli_arap_unreferenced_vertices deform-arap 0 "2 vertices used by no face.*converged: the last iteration moved no vertex"
+             ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip_unreferenced.obj --fix "x<0.05" --move "x>0.95" --by 0,0.3,0
+             -o ${_work}/strip_unreferenced_out.obj)
+  # The real meshes beside the checkout, with the flags a new user types first.
+  get_filename_component(_meshes "${PROJECT_SOURCE_DIR}/../shared/meshes" ABSOLUTE)
+  # --by is a quarter of each mesh's bounding-box diagonal.
+  foreach(_case "spot|0.647" "teapot|2.051" "nefertiti|164.5")
+    string(REPLACE "|" ";" _case "${_case}")
+    list(GET _case 0 _mesh)
+    list(GET _case 1 _by)
+    if(EXISTS ${_meshes}/${_mesh}.obj)
+      cli_expect(cli_arap_real_${_mesh} deform-arap 0 "converged"
+                 ${_meshes}/${_mesh}.obj --fix "y<0.15" --move "y>0.85" --by 0,0,${_by} --rotate 0,1,0,45
+                 -o ${_work}/${_mesh}_arap.obj)
+    endif()
+  endforeach()
+  if(EXISTS ${_meshes}/teapot.obj)
+    cli_expect(cli_arap_teapot_follows deform-arap 0 "components without handles: 3 followed"
+               ${_meshes}/teapot.obj --fix "y<0.1" -o ${_work}/teapot_still.obj)
+    cli_expect(cli_arap_teapot_unhandled_error deform-arap 1 "has no handle"
+               ${_meshes}/teapot.obj --fix "y<0.1" --unhandled error -o ${_work}/x.obj)
+  endif()
 endif()
 
 add_executable(deform-drop deform_drop.cpp)
@@ -76,4 +99,13 @@ if(DEFORM_BUILD_TESTS)
   drop_expect(cli_drop_rejects_missing_file 1 "cannot open '.*does_not_exist.obj'"
               ${_work}/does_not_exist.obj -o ${_work}/x)
   drop_expect(cli_drop_rejects_broken_obj 1 "broken.obj.*line 4" ${_data}/broken.obj -o ${_work}/x)
+  # Real meshes, and one with vertices that no face uses, drop with the default flags.
+  drop_expect(cli_drop_unreferenced_vertices 0 "5 frames, 107 particles" ${_data}/strip_unreferenced.obj
+              -o ${_work}/drop_unreferenced --frames 5)
+  foreach(_mesh spot teapot nefertiti)
+    if(EXISTS ${_meshes}/${_mesh}.obj)
+      drop_expect(cli_drop_real_${_mesh} 0 "5 frames, [0-9]+ particles" ${_meshes}/${_mesh}.obj
+                  -o ${_work}/drop_${_mesh} --frames 5)
+    endif()
+  endforeach()
 endif()

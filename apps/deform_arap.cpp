@@ -2,7 +2,8 @@
 //
 //   deform-arap in.obj --fix "y<0.1" --move "y>0.9" --by 0,0.2,0 [--rotate 1,0,0,45]
 //               [--energy spokes|spokes-and-rims|elements] [--iterations N]
-//               [--tolerance T] [--acceleration none|anderson|lbfgs|nesterov] [--keep-unhandled] -o out.obj
+//               [--tolerance T] [--displacement D] [--max-seconds S]
+//               [--acceleration none|anderson|lbfgs|nesterov] [--unhandled follow|keep|error] -o out.obj
 //
 // Selections: "x<0.1", "y>=0.9", "z<0.5" compare a coordinate normalised to the
 // bounding box (0 = min, 1 = max); "abs:x<1.5" compares the raw coordinate;
@@ -23,13 +24,20 @@ namespace {
 const char* kUsage =
     "usage: deform-arap IN.obj --fix SEL [--move SEL --by DX,DY,DZ [--rotate AX,AY,AZ,DEG]]\n"
     "                   [--energy spokes|spokes-and-rims|elements] [--iterations N]\n"
-    "                   [--tolerance T] [--acceleration none|anderson|lbfgs|nesterov] [--keep-unhandled] -o OUT.obj\n"
+    "                   [--tolerance T] [--displacement D] [--max-seconds S]\n"
+    "                   [--acceleration none|anderson|lbfgs|nesterov] [--unhandled follow|keep|error] -o OUT.obj\n"
     "\n"
     "Deforms IN.obj as rigidly as possible: the --fix vertices stay, the --move vertices are\n"
     "rotated about their centroid by --rotate (axis, degrees), then translated by --by.\n"
+    "  --iterations N    iteration cap (default 200)\n"
+    "  --displacement D  stop when an iteration moves no vertex more than D times the bounding-box\n"
+    "                    diagonal (default 1e-4; 0: off)\n"
+    "  --tolerance T     stop when the energy drops by less than T (relative) in an iteration (default 1e-6)\n"
+    "  --max-seconds S   stop after S seconds of solving (default: no limit)\n"
+    "  --unhandled M     components without a handle: follow (default) the geometry nearest them\n"
+    "                    rigidly, keep them in place (also --keep-unhandled), or error\n"
     DEFORM_CLI_SELECTION_HELP
-    "Polygons are fan-triangulated; components without a handle are an error unless\n"
-    "--keep-unhandled, which leaves them in place.\n";
+    "Polygons are fan-triangulated; vertices that no face uses are written back unchanged.\n";
 
 struct Cli {
   std::string input, output, fix, move;
@@ -40,7 +48,7 @@ struct Cli {
 
 // Returns an empty string on success, else the error.
 std::string parse_cli(int argc, char** argv, Cli& cli) {
-  cli.options.max_iterations = 50;
+  cli.options.max_iterations = 200;
   for (cli::Args args(argc, argv); args.next();) {
     const std::string a = args.current();
     std::string v;
@@ -63,6 +71,18 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
     } else if (a == "--iterations") {
       if (!args.take(v) || !cli::parse_int(v, 1, 1000000, cli.options.max_iterations))
         return "--iterations needs a whole number >= 1";
+    } else if (a == "--displacement") {
+      if (!args.take(v) || !cli::parse_real(v, 0, HUGE_VAL, cli.options.displacement_tolerance))
+        return "--displacement needs a number >= 0";
+    } else if (a == "--max-seconds") {
+      if (!args.take(v) || !cli::parse_real(v, 0, HUGE_VAL, cli.options.max_seconds))
+        return "--max-seconds needs a number >= 0";
+    } else if (a == "--unhandled") {
+      if (!args.take(v)) return "--unhandled needs follow, keep or error";
+      if (v == "follow") cli.options.unhandled_components = deform::UnhandledComponents::FollowNearest;
+      else if (v == "keep") cli.options.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+      else if (v == "error") cli.options.unhandled_components = deform::UnhandledComponents::Error;
+      else return "--unhandled: unknown mode '" + v + "' (expected follow, keep or error)";
     } else if (a == "--tolerance") {
       if (!args.take(v) || !cli::parse_real(v, 0, HUGE_VAL, cli.options.tolerance))
         return "--tolerance needs a number >= 0";
@@ -139,6 +159,11 @@ int main(int argc, char** argv) {
   if (!solver.info().ok()) return cli::failure("deform-arap", solver.info().message());
   std::fprintf(stderr, "precompute: %.3f s (%d unknown vertices, %s factor)\n", cli::seconds_since(tc),
                solver.free_vertices(), solver.is_supernodal() ? "supernodal" : "simplicial");
+  if (solver.following_components() > 0 || solver.kept_components() > 0)
+    std::fprintf(stderr, "components without handles: %d followed the geometry nearest them, %d kept in place\n",
+                 solver.following_components(), solver.kept_components());
+  if (solver.unreferenced_vertices() > 0)
+    std::fprintf(stderr, "%d vertices used by no face: written back unchanged\n", solver.unreferenced_vertices());
 
   Eigen::MatrixXd U = V;
   const deform::ArapResult result = solver.solve(targets, U);
@@ -146,8 +171,17 @@ int main(int argc, char** argv) {
 
   const deform::Status wrote = deform::write_obj(cli.output, U, F);
   if (!wrote.ok()) return cli::failure("deform-arap", wrote.message());
-  std::fprintf(stderr, "%d iterations (%s), energy %.6g -> %.6g, solve %.3f s; wrote %s (total %.3f s)\n",
-               result.iterations, result.converged ? "converged" : "iteration cap", result.initial_energy,
+  const char* why = "stopped at the iteration cap";
+  switch (result.stop) {
+    case deform::ArapStop::DisplacementTolerance: why = "converged: the last iteration moved no vertex visibly"; break;
+    case deform::ArapStop::EnergyTolerance: why = "converged: the energy stopped dropping"; break;
+    case deform::ArapStop::TimeBudget: why = "stopped at the time limit"; break;
+    case deform::ArapStop::Callback: why = "stopped by the progress callback"; break;
+    case deform::ArapStop::NothingToSolve: why = "nothing to solve"; break;
+    case deform::ArapStop::IterationCap: break;
+  }
+  std::fprintf(stderr, "%d iterations (%s; largest move %.2g of the diagonal), energy %.6g -> %.6g, solve %.3f s; wrote %s (total %.3f s)\n",
+               result.iterations, why, result.displacement, result.initial_energy,
                result.energy, result.time_history.empty() ? 0.0 : result.time_history.back(),
                cli.output.c_str(), cli::seconds_since(t0));
   return 0;

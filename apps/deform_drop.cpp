@@ -55,8 +55,7 @@ const char* kUsage =
     "  --mass M          area (default: a third of the adjacent triangles' area) or uniform\n"
     "  --iterations N    implicit local/global iterations per step (default 10)\n"
     "  --threads T       threads per step (default 1; 0: OpenMP's default); a mesh of a few\n"
-    "                    thousand vertices steps in well under a millisecond, too little to share;\n"
-    "                    the implicit solve's BLAS threads follow OPENBLAS_NUM_THREADS (1 on a busy machine)\n" DEFORM_CLI_SELECTION_HELP
+    "                    thousand vertices steps in well under a millisecond, too little to share\n" DEFORM_CLI_SELECTION_HELP
     "A progress line per frame (time, energy: kinetic + elastic + gravity with mean particle mass 1,\n"
     "max speed, lowest y in input units) goes to stderr when it is a terminal or DEFORM_PROGRESS is set.\n";
 

@@ -149,6 +149,7 @@ int main(int argc, char** argv) {
         o.acceleration = deform::ArapAcceleration::None;  // libigl's iteration: plain local-global
         o.max_iterations = K;
         o.tolerance = 0;
+        o.displacement_tolerance = 0;
         deform::ArapSolver<double, 3> solver;
         const double pre = fresh_compute_time(reps, solver, s.V, s.F, s.h, o);
         if (!solver.info().ok()) {
@@ -215,6 +216,7 @@ int main(int argc, char** argv) {
         if (a == 0) {
           o.max_iterations = K;
           o.tolerance = 0;
+          o.displacement_tolerance = 0;
           deform::ArapSolver<double, 3> plain_K;
           plain_K.compute(s.V, s.F, s.h, o);
           U_K = s.V;
@@ -237,6 +239,7 @@ int main(int argc, char** argv) {
             o.acceleration = methods[a];
             o.max_iterations = kSteady;
             o.tolerance = 0;
+            o.displacement_tolerance = 0;
             solvers[a].compute(s.V, s.F, s.h, o);  // same problem: only the solve options change
             Eigen::MatrixXd U = s.V;
             const deform::ArapResult r = solvers[a].solve(s.P, U);
@@ -300,6 +303,7 @@ int main(int argc, char** argv) {
           o.acceleration = a == 0 ? deform::ArapAcceleration::Lbfgs : deform::ArapAcceleration::None;
           o.max_iterations = kConvergedIterations;
           o.tolerance = 0;
+          o.displacement_tolerance = 0;
           deform::ArapSolver<double, 3> solver;
           solver.compute(s.V, s.F, s.h, o);
           shape[a] = s.V;

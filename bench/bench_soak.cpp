@@ -183,6 +183,7 @@ bool soak_arap(int n_target, int solves, int max_iterations, bench::Csv& csv, be
   deform::ArapOptions o;
   o.max_iterations = max_iterations;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.parallel = false;  // on a shared, loaded machine OpenMP's barriers stall (x5-10); the point is the long run
   deform::ArapSolver<double, 3> solver;
   solver.compute(V, F, handles, o);

@@ -20,6 +20,7 @@ TEST_CASE("ARAP twists a tube with monotone energy, handles exact") {
     o.energy = energy;
     o.max_iterations = 50;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     ArapSolver<double, 3> solver;
     Eigen::MatrixXd U;
     const deform::ArapResult r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
@@ -57,12 +58,14 @@ TEST_CASE("ARAP stops on the tolerance and reports iterations") {
   ArapOptions o;
   o.max_iterations = 1000;
   o.tolerance = 1e-4;
+  o.displacement_tolerance = 0;  // the energy rule alone
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   Eigen::MatrixXd U = V;
   const auto r = solver.solve(arap_test::targets(V, h, 1e-9, 0.0, 1.0, 4.0), U);
   REQUIRE(r.status.ok());
   CHECK(r.converged);
+  CHECK(r.stop == deform::ArapStop::EnergyTolerance);
   CHECK(r.iterations < 1000);
   CHECK(static_cast<int>(r.energy_history.size()) == r.iterations);
   const auto& e = r.energy_history;
@@ -101,6 +104,7 @@ TEST_CASE("ARAP: a rigid motion of the handles moves the mesh rigidly, every ene
     o.energy = energy;
     o.max_iterations = 1000;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     ArapSolver<double, 3> solver;
     REQUIRE(solver.compute(V, F, h, o).info().ok());
     Eigen::MatrixXd U = V;
@@ -194,6 +198,7 @@ TEST_CASE("ARAP Spokes at convergence matches a dense reference") {
   o.energy = ArapEnergy::Spokes;
   o.max_iterations = 2000;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   Eigen::MatrixXd U = V;
@@ -223,6 +228,7 @@ TEST_CASE("ARAP plain steps report the energy of the returned positions") {
       o.parallel = parallel;
       o.max_iterations = 12;
       o.tolerance = 0;
+      o.displacement_tolerance = 0;
       ArapSolver<double, 3> solver;
       Eigen::MatrixXd U;
       const deform::ArapResult r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);
@@ -250,6 +256,7 @@ TEST_CASE("ARAP energies do not depend on where the mesh sits") {
       o.acceleration = acceleration;
       o.max_iterations = 40;
       o.tolerance = 0;
+      o.displacement_tolerance = 0;
       double reference = 0;
       for (double offset : {0.0, 1e5, 1e7}) {
         CAPTURE(static_cast<int>(energy), static_cast<int>(acceleration), offset);
@@ -282,6 +289,7 @@ TEST_CASE("ARAP in float solves a mesh far from the origin as well as near it") 
   o.acceleration = deform::ArapAcceleration::None;
   o.max_iterations = 40;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   // (mesh and guess, targets) offsets.
   for (auto [mesh_offset, target_offset] : {std::pair{0.0, 0.0}, {1e5, 1e5}, {0.0, 1e5}}) {
     CAPTURE(mesh_offset, target_offset);

@@ -24,11 +24,8 @@
 #include <utility>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "deform/detail/arap_anderson.hpp"
+#include "deform/detail/arap_followers.hpp"
 #include "deform/detail/arap_lbfgs.hpp"
 #include "deform/detail/arap_nesterov.hpp"
 #include "deform/detail/arap_operator.hpp"
@@ -52,10 +49,26 @@ enum class ArapEnergy {
   Elements        ///< one rotation per triangle (2D or 3D) or tetrahedron
 };
 
-/// What to do with a connected component that holds no handle (its system is singular).
+/// What to do with a connected component that holds no handle (its system is
+/// singular): eyes, teeth and buttons modelled as separate shells, a lid.
+/// Vertices that no simplex references are never such a component: they are
+/// not unknowns, and their rows of U are left as they are (docs/arap.md).
 enum class UnhandledComponents {
-  Error,       ///< compute() fails and names the component
-  KeepInPlace  ///< the component is left out of the problem: its rows of U are not touched
+  Error,         ///< compute() fails and names the component
+  KeepInPlace,   ///< the component is left out of the problem: its rows of U are not touched
+  FollowNearest  ///< the component moves by the rigid motion that best fits the solved motion of
+                 ///< the vertices nearest it at rest (rule: docs/arap.md#components-without-handles);
+                 ///< kept in place when those vertices are collinear
+};
+
+/// Which rule ended a solve (ArapResult::stop). None of them is a failure.
+enum class ArapStop {
+  EnergyTolerance,        ///< the energy dropped by at most `tolerance` (relative) in an iteration
+  DisplacementTolerance,  ///< a plain step moved no vertex more than `displacement_tolerance` of the diagonal
+  IterationCap,           ///< max_iterations were done
+  TimeBudget,             ///< max_seconds had passed
+  Callback,               ///< on_iteration returned false
+  NothingToSolve          ///< no free vertex (every vertex fixed, or max_iterations = 0)
 };
 
 /// Rotations of solve()'s first local step.
@@ -84,18 +97,21 @@ struct ArapOptions {
   ArapEnergy energy = ArapEnergy::SpokesAndRims;
   /// Iteration cap of solve(); default 100.
   int max_iterations = 100;
-  /// Stop when (E_prev - E) <= tolerance * E_prev; 0 runs all max_iterations. Default 1e-6.
+  /// Stop when (E_prev - E) <= tolerance * E_prev; 0 disables this rule. Default 1e-6.
   double tolerance = 1e-6;
-  /// Default Lbfgs: the least time to a tolerance (on the bench's bent grids
-  /// and twisted tubes 5.7x to 36x fewer iterations than plain, for 6% to 34%
-  /// more time per iteration across bench runs), and after any given number
-  /// of iterations a lower energy than plain local-global or libigl. It may
-  /// settle in a different, lower local minimum than plain; None is plain
-  /// local-global, the iteration libigl runs. Nesterov: close to L-BFGS in
-  /// time to a tolerance (5.1x to 29x fewer iterations than plain on the
-  /// same scenes, for 0% to 6% more time per iteration in the bench's AMD
-  /// EPYC run), the cheapest accelerated iteration; it stops only on a
-  /// plain step's drop.
+  /// Stop when a plain local-global step moves no free vertex by more than
+  /// this times the bounding-box diagonal of the mesh at rest (referenced
+  /// vertices); that step is taken and ends the solve. 0 disables this rule.
+  /// Default 1e-4 (a tenth of a pixel on a view 1000 pixels across).
+  double displacement_tolerance = 1e-4;
+  /// Time budget of solve() in seconds: it stops after the first iteration
+  /// that ends past it (status Ok, U the result so far). 0 (default): none.
+  double max_seconds = 0;
+  /// Acceleration of the local-global iteration; default Lbfgs, the least
+  /// time to a tolerance and the lowest energy after a given number of
+  /// iterations (it may settle in a different, lower minimum than plain).
+  /// Nesterov: the cheapest accelerated iteration; None: plain local-global,
+  /// the iteration libigl runs. Measurements: docs/results.md#arap.
   ArapAcceleration acceleration = ArapAcceleration::Lbfgs;
   /// Anderson window m (past iterates mixed), 1..16; default 5.
   int anderson_window = 5;
@@ -103,26 +119,29 @@ struct ArapOptions {
   /// 2 floats per unknown an iteration; past 4 the iterations barely drop.
   int lbfgs_memory = 4;
   /// CHOLMOD factorization; default Auto: with threads, the split factor
-  /// (simplicial, supernodal from 300k vertices); else CHOLMOD's choice.
+  /// (simplicial, supernodal from 50k vertices); else CHOLMOD's choice.
   CholmodMode cholmod_mode = CholmodMode::Auto;
   /// Fill-reducing ordering; default Auto. Metis: slower compute(), faster
   /// iterations (less fill), for many solves on one factor.
   CholmodOrdering ordering = CholmodOrdering::Auto;
-  /// Use OpenMP threads; default true. The local step and right-hand side
-  /// run on `threads` threads; from 4096 vertices the factor is split in two
-  /// halves that two threads factor and solve at once (CholmodLLT::analyze;
-  /// Auto or Simplicial mode, AMD-type ordering). On an oversubscribed machine (more
-  /// busy threads than cores) wake-ups cost more than they save: set false.
+  /// Use threads; default true. The local step and right-hand side run on
+  /// `threads` threads (from 512 cells); from 4096 vertices the factor is
+  /// split in two halves that two threads factor and solve at once
+  /// (CholmodLLT::analyze; Auto or Simplicial mode, AMD-type ordering).
+  /// The threads are the library's worker pool, which a busy core delays
+  /// by at most a part of a job (docs/performance.md). false: one thread.
   bool parallel = true;
-  /// OpenMP threads; 0 (default) uses omp_get_max_threads().
+  /// Threads when parallel; 0 (default): OpenMP's default (OMP_NUM_THREADS,
+  /// else the cores), 1 without OpenMP; at most 64.
   int threads = 0;
   /// Clamp negative cotangent weights to 0 (obtuse meshes); default false (as libigl).
   bool clamp_negative_weights = false;
   /// A simplex is degenerate (skipped, counted) when 2 * area <= this * sum of
   /// squared edges (tets: |det| <= this * longest edge^3); default 1e-12.
   double degenerate_tolerance = 1e-12;
-  /// Components without a handle; default Error.
-  UnhandledComponents unhandled_components = UnhandledComponents::Error;
+  /// Components without a handle; default FollowNearest (each follows the
+  /// geometry nearest it rigidly; info() says how many). Error reports them.
+  UnhandledComponents unhandled_components = UnhandledComponents::FollowNearest;
   /// Region of interest: vertex indices that may move; empty (default) = all.
   /// Vertices outside stay where solve()'s U has them (those next to the ROI
   /// are its fixed boundary), so that regions can be edited one after
@@ -149,7 +168,9 @@ struct ArapOptions {
 struct ArapResult {
   Status status;                      ///< Ok, or why not (U is untouched then)
   int iterations = 0;                 ///< local-global iterations done
-  bool converged = false;             ///< the tolerance was met
+  bool converged = false;             ///< the energy or the displacement tolerance was met
+  ArapStop stop = ArapStop::NothingToSolve;  ///< the rule that ended the solve
+  double displacement = 0;            ///< largest move of a free vertex in the last plain step, over the diagonal
   double energy = 0;                  ///< energy of the returned U (optimal rotations)
   double initial_energy = 0;          ///< energy of the initial guess (handles at targets)
   std::vector<double> energy_history; ///< energy after each iteration
@@ -161,14 +182,11 @@ struct ArapResult {
 
 namespace detail {
 
+/// Threads of a solver: one thread-count rule for the library (resolve_threads),
+/// at most kMaxThreads (the local step's parts).
+constexpr int kArapMaxThreads = 64;
 inline int arap_thread_count(const ArapOptions& o) {
-#ifdef _OPENMP
-  if (!o.parallel) return 1;
-  return o.threads > 0 ? o.threads : omp_get_max_threads();
-#else
-  (void)o;
-  return 1;
-#endif
+  return o.parallel ? std::min(resolve_threads(o.threads), kArapMaxThreads) : 1;
 }
 
 }  // namespace detail
@@ -286,6 +304,13 @@ class ArapSolver {
   int system_size() const { return model_.op.n; }
   /// Degenerate simplices skipped by the last successful compute().
   int degenerate_simplices() const { return model_.degenerate; }
+  /// Vertices in no row of F (not unknowns; solve() leaves their rows of U).
+  int unreferenced_vertices() const { return model_.unreferenced; }
+  /// Components without a handle that follow the solved geometry (FollowNearest).
+  int following_components() const { return model_.followers.count() - model_.followers.kept(); }
+  /// Components without a handle left where U has them (KeepInPlace, or
+  /// FollowNearest with collinear nearest vertices).
+  int kept_components() const { return model_.kept_in_place; }
   /// True when CHOLMOD chose (or was set to) a supernodal factor.
   bool is_supernodal() const { return model_.llt.is_supernodal(); }
   /// True when the factor was split in two halves that two threads factor
@@ -305,11 +330,14 @@ class ArapSolver {
   }
 
  private:
-  /// Cells from which the local step runs on the option's threads. Two
-  /// threads pay off from a few hundred cells: in a one-off A/B on the
-  /// 2-core bench machine, plain iterations took 8-21% less at 500 to
-  /// 2,300 vertices, the same at 300.
-  static constexpr int kParallelLocalStepFrom = 512;
+  /// Cells from which the local step runs on the option's threads: below,
+  /// handing out a job costs more than the second thread saves
+  /// (docs/performance.md, bench_first_use).
+  static constexpr int kParallelLocalStepFrom = 2048;
+  /// Vertices from which compute() starts the worker threads (a vertex
+  /// cell per vertex, two triangles per vertex with Elements).
+  static constexpr int kThreadsFrom = kParallelLocalStepFrom / 2;
+  static constexpr int kMaxThreads = detail::kArapMaxThreads;
 
   /// Per-thread right-hand-side buffers of evaluate(); zero between calls.
   struct Workspace {
@@ -344,6 +372,10 @@ class ArapSolver {
     int n_free = 0;
     int threads = 1;
     int degenerate = 0;
+    int unreferenced = 0;               // vertices in no row of F
+    int kept_in_place = 0;              // components without handles left where U has them
+    double diagonal = 0;                // bounding-box diagonal at rest (vertices in some row of F)
+    detail::ArapFollowers<Dim> followers;
     ArapOptions opts;
     std::vector<int> handles;
     std::vector<int> handle_of;         // per input vertex: index in handles or -1
@@ -380,7 +412,10 @@ class ArapSolver {
   static Status validate(const ArapOptions& o) {
     using std::to_string;
     if (o.max_iterations < 0) return Status::invalid_input("ARAP: max_iterations must be >= 0, got " + to_string(o.max_iterations));
-    if (!(o.tolerance >= 0)) return Status::invalid_input("ARAP: tolerance must be >= 0 (0 runs all iterations)");
+    if (!(o.tolerance >= 0)) return Status::invalid_input("ARAP: tolerance must be >= 0 (0 disables it)");
+    if (!(o.displacement_tolerance >= 0))
+      return Status::invalid_input("ARAP: displacement_tolerance must be >= 0 (0 disables it)");
+    if (!(o.max_seconds >= 0)) return Status::invalid_input("ARAP: max_seconds must be >= 0 (0: no budget)");
     if (o.anderson_window < 1 || o.anderson_window > detail::Anderson<Scalar>::kMaxWindow)
       return Status::invalid_input("ARAP: anderson_window must be in 1.." + to_string(detail::Anderson<Scalar>::kMaxWindow) + ", got " +
                                    to_string(o.anderson_window));
@@ -396,7 +431,7 @@ class ArapSolver {
                            : !within(o.acceleration, ArapAcceleration::Nesterov)          ? "acceleration"
                            : !within(o.cholmod_mode, CholmodMode::Supernodal)             ? "cholmod_mode"
                            : !within(o.ordering, CholmodOrdering::Metis)                  ? "ordering"
-                           : !within(o.unhandled_components, UnhandledComponents::KeepInPlace) ? "unhandled_components"
+                           : !within(o.unhandled_components, UnhandledComponents::FollowNearest) ? "unhandled_components"
                            : !within(o.rotation_method, RotationMethod::Mueller)           ? "rotation_method"
                            : !within(o.initial_rotations, ArapInitialRotations::FromGuess) ? "initial_rotations"
                                                                                            : nullptr;
@@ -503,6 +538,7 @@ class ArapSolver {
     detail::Anderson<Scalar> new_aa;
     if (reinit_aa) new_aa.init(static_cast<Eigen::Index>(m.x.size()), o.anderson_window);
     const int new_threads = detail::arap_thread_count(o);
+    if (new_threads > 1 && m.op.n >= kThreadsFrom) detail::reserve_threads(new_threads);
     const bool reinit_lbfgs = new_options && o.acceleration == ArapAcceleration::Lbfgs &&
                               (m.opts.acceleration != o.acceleration || m.opts.lbfgs_memory != o.lbfgs_memory ||
                                new_threads != m.threads);
@@ -632,10 +668,13 @@ class ArapSolver {
     const Eigen::Map<const RowMatI> Fg(Sg.data(), static_cast<Eigen::Index>(nsg), nv);
     Eigen::VectorXi comp;
     int ncomp = mesh::connected_components(Fg, n, comp);
-    std::vector<unsigned char> referenced(static_cast<std::size_t>(n), 0);
+    std::vector<unsigned char> referenced(static_cast<std::size_t>(n), 0), in_some_row(static_cast<std::size_t>(n), 0);
+    for (const int v : S) in_some_row[v] = 1;
+    int unreferenced = 0;  // in no row of F: never an unknown, never an error
     for (int v = 0; v < n; ++v) {
       referenced[v] = comp[v] >= 0;
       if (comp[v] < 0) comp[v] = ncomp++;
+      unreferenced += !in_some_row[v];
     }
     std::vector<int> comp_size(ncomp, 0), comp_first(ncomp, -1), comp_anchors(ncomp, 0);
     for (int v = 0; v < n; ++v) {
@@ -646,22 +685,35 @@ class ArapSolver {
     }
     std::vector<unsigned char> excluded(ncomp, 0);
     int n_excluded = 0;
+    std::vector<int> follower_components;
+    // Followers need something solved to follow: with no anchored component
+    // at all, FollowNearest reports the mesh as Error does.
+    bool any_anchored = false;
+    for (int v = 0; v < n && !any_anchored; ++v) any_anchored = referenced[v] && comp_anchors[comp[v]] > 0;
     for (int c = 0; c < ncomp; ++c) {
       if (comp_anchors[c]) continue;
+      const int v = comp_first[c];
+      excluded[c] = 1;
+      if (!in_some_row[v]) continue;  // an unreferenced vertex
       if (o.unhandled_components == UnhandledComponents::KeepInPlace) {
-        excluded[c] = 1;
         ++n_excluded;
         continue;
       }
-      const int v = comp_first[c];
+      if (o.unhandled_components == UnhandledComponents::FollowNearest && any_anchored) {
+        follower_components.push_back(c);
+        continue;
+      }
       if (!referenced[v])
         return Status::invalid_input("ARAP: vertex " + to_string(v) + " is referenced by no" +
-                                     (degenerate ? " non-degenerate" : "") + " simplex and is not a handle "
-                                     "(the system is singular; UnhandledComponents::KeepInPlace leaves such vertices in place)");
+                                     " non-degenerate simplex and is not a handle (the system is singular; "
+                                     "UnhandledComponents::FollowNearest or KeepInPlace handle such vertices)");
       return Status::invalid_input("ARAP: connected component " + to_string(c) + " of " + to_string(ncomp) + " (" +
                                    to_string(comp_size[c]) + " vertices, including vertex " + to_string(v) +
-                                   ") has no handle: the system is singular (add a handle there, or set "
-                                   "ArapOptions::unhandled_components = KeepInPlace)");
+                                   ") has no handle: the system is singular " +
+                                   (o.unhandled_components == UnhandledComponents::FollowNearest
+                                        ? "and no component has one to follow (add a handle)"
+                                        : "(add a handle there, or set ArapOptions::unhandled_components to FollowNearest "
+                                          "or KeepInPlace)"));
     }
 
     // Free vertices; simplices that affect them; the active vertex set.
@@ -724,9 +776,9 @@ class ArapSolver {
     const auto& P = m.op.L;
     // A plain step's energy takes (L x)_i = B_i - bfix_i from the solve. The
     // solve's residual grows with the spread of L's diagonal, and needle
-    // simplices carry cotangents of 1e8 and more: in a review's 2D grid with
-    // columns 1e-11 wide the reported energy was 1.8e-5 off and the history
-    // rose. Past kSolvedEnergySpread the energy is taken with L x instead.
+    // simplices carry cotangents of 1e8 and more, enough to make the energy
+    // history rise (tests/arap/conditioning_test.cpp). Past
+    // kSolvedEnergySpread the energy is taken with L x instead.
     double diag_lo = std::numeric_limits<double>::infinity(), diag_hi = 0;
     for (int j = 0; j < na; ++j)
       for (int s = P.ptr[j]; s < P.ptr[j + 1]; ++s)
@@ -758,6 +810,7 @@ class ArapSolver {
     m.llt.set_mode(o.cholmod_mode);
     m.llt.set_ordering(o.ordering);
     const int threads = detail::arap_thread_count(o);
+    if (threads > 1 && na >= kThreadsFrom) detail::reserve_threads(threads);
     m.llt.set_threads(threads);
     // The analysis runs on one thread: the cells, the per-solve buffers and
     // the mesh notes are built beside it.
@@ -769,6 +822,19 @@ class ArapSolver {
       m.V_in.resize(static_cast<std::size_t>(n) * Dim);
       for (int i = 0; i < n; ++i)
         for (int d = 0; d < Dim; ++d) m.V_in[static_cast<std::size_t>(i) * Dim + d] = static_cast<double>(V(i, d));
+      std::vector<unsigned char> followed(static_cast<std::size_t>(n));
+      for (int v = 0; v < n; ++v) followed[v] = referenced[v] && !excluded[comp[v]];
+      m.followers.build(m.V_in.data(), n, comp.data(), follower_components, followed,
+                        [](const Eigen::Matrix<double, Dim, Dim>& C) { return detail::spans_too_little<Dim>(C); });
+      m.diagonal = 0;
+      {
+        VecD lo = VecD::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+        for (int v = 0; v < n; ++v)
+          if (in_some_row[v])
+            for (int d = 0; d < Dim; ++d)
+              lo[d] = std::min(lo[d], m.V_in[std::size_t(v) * Dim + d]), hi[d] = std::max(hi[d], m.V_in[std::size_t(v) * Dim + d]);
+        if (lo[0] <= hi[0]) m.diagonal = (hi - lo).norm();
+      }
       m.F_in = std::move(S);
       const std::size_t nd = static_cast<std::size_t>(na) * Dim;
       m.ws.size_for(threads, m.op);
@@ -818,6 +884,8 @@ class ArapSolver {
     m.comp_excluded = std::move(excluded);
     m.in_problem = std::move(in_problem);
     m.degenerate = degenerate;
+    m.unreferenced = unreferenced;
+    m.kept_in_place = n_excluded + m.followers.kept();
     m.threads = threads;
 
     std::string note;
@@ -827,10 +895,14 @@ class ArapSolver {
     if (!note.empty() && degenerate) note += "; ";
     if (degenerate)
       note += "skipped " + to_string(degenerate) + " degenerate simplices (first: F row " + to_string(first_degenerate) + ")";
-    if (n_excluded) {
-      if (!note.empty()) note += "; ";
-      note += "kept " + to_string(n_excluded) + " components without handles in place";
+    auto add = [&note](const std::string& part) { note += (note.empty() ? "" : "; ") + part; };
+    if (n_excluded) add("kept " + to_string(n_excluded) + " components without handles in place");
+    if (const int f = m.followers.count(); f > 0) {
+      const int kept = m.followers.kept();
+      if (f > kept) add(to_string(f - kept) + " components without handles follow the geometry nearest them");
+      if (kept) add(to_string(kept) + " kept in place (the vertices nearest them are collinear)");
     }
+    if (unreferenced) add(to_string(unreferenced) + " vertices referenced by no simplex left as they are");
     m.note = note;
     return Status(StatusCode::Ok, note);
   }
@@ -904,32 +976,33 @@ class ArapSolver {
     };
     const bool rows = !solved;  // the local step adds u.(L U) (vertex cells)
     double e = 0;
-#ifdef _OPENMP
     if (m.threads > 1 && op.n_cells >= kParallelLocalStepFrom) {
+      const int T = m.threads;
       const std::size_t nd = static_cast<std::size_t>(op.n) * Dim;
-#pragma omp parallel num_threads(m.threads) reduction(+ : e)
-      {
-        const long T = omp_get_num_threads(), t = omp_get_thread_num();
-        auto split = [&](long count, long part) { return static_cast<int>(count * part / T); };
-        const int i0 = split(op.n, t), i1 = split(op.n, t + 1);
-        // See Workspace: rows shared with other threads go to t's zeroed buffer.
+      double partial[kMaxThreads] = {};
+      auto rows_of = [&](int t, int& i0, int& i1) {
+        i0 = static_cast<int>(static_cast<long>(op.n) * t / T);
+        i1 = static_cast<int>(static_cast<long>(op.n) * (t + 1) / T);
+      };
+      // Part t: rows [i0, i1) and the cells op.cell_split(t, T)..; with B, a
+      // barrier (a new job) wherever one part's rows meet another's writes.
+      auto local = [&](int t) {
+        // See Workspace: rows shared with other parts go to t's zeroed buffer.
         detail::RhsTarget out;
         out.B = B;
         if (B && t > 0) {
           out.shared_B = ws->scratch.data() + (t - 1) * nd;
           out.shared = static_cast<std::size_t>(T) == ws->shared.size() ? ws->shared[t] : detail::RowRange{0, op.n - 1};
         }
-        e += start_rows(i0, i1);
-        if (B) {
-#pragma omp barrier
-        }
-        e += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), fit,
-                                                  free, out, rows, origin, grad);
-        if (B) {
-          ws->rows[t] = out.written;
-#pragma omp barrier
-          // Each thread completes its slice of B's rows and re-zeroes the buffers there.
-          for (long u = 1; u < T; ++u) {
+        partial[t] += detail::arap_local_step<Scalar, Dim>(op, x, op.cell_split(t, T), op.cell_split(t + 1, T), fit,
+                                                           free, out, rows, origin, grad);
+        if (B) ws->rows[t] = out.written;
+      };
+      auto finish = [&](int t) {
+        int i0, i1;
+        rows_of(t, i0, i1);
+        if (B)  // part t completes its slice of B's rows and re-zeroes the buffers there
+          for (int u = 1; u < T; ++u) {
             double* Bu = ws->scratch.data() + (u - 1) * nd;
             const int lo = std::max(i0, ws->rows[u].lo), hi = std::min(i1 - 1, ws->rows[u].hi);
             for (std::size_t id = std::size_t(lo) * Dim; id < std::size_t(hi + 1) * Dim; ++id) {
@@ -937,12 +1010,22 @@ class ArapSolver {
               Bu[id] = 0;
             }
           }
-        }
-        e += finish_rows(i0, i1);
+        partial[t] += finish_rows(i0, i1);
+      };
+      if (B) {
+        detail::parallel_parts(T, T, [&](int t) {
+          int i0, i1;
+          rows_of(t, i0, i1);
+          partial[t] += start_rows(i0, i1);
+        });
+        detail::parallel_parts(T, T, local);
+        detail::parallel_parts(T, T, finish);
+      } else {
+        detail::parallel_parts(T, T, [&](int t) { local(t), finish(t); });
       }
+      for (int t = 0; t < T; ++t) e += partial[t];  // in part order: the same sum whichever thread ran a part
       return e + op.rest_energy;
     }
-#endif
     (void)ws;
     e = start_rows(0, op.n);
     detail::RhsTarget out;
@@ -1117,13 +1200,23 @@ class ArapSolver {
     }
     bool rejected_last = false;
     const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
+    const double max_move = m.opts.displacement_tolerance * m.diagonal;
+    res.stop = n > 0 && m.opts.max_iterations > 0 ? ArapStop::IterationCap : ArapStop::NothingToSolve;
     for (int it = 0; it < m.opts.max_iterations && n > 0; ++it) {
       Status s = global_step();
       if (!s.ok()) return s;
       const bool first_from_guess = guess_start && it == 0;
       double En;
       bool momentum = false;  // a Nesterov step with beta > 0
-      if (lbfgs && !first_from_guess) {
+      // The plain step G(x) = g moves the free vertices this far; when that is
+      // small enough it is taken, whatever the acceleration, and ends the solve.
+      const double moved = first_from_guess ? std::numeric_limits<double>::infinity() : plain_step_length();
+      if (!first_from_guess) res.displacement = m.diagonal > 0 ? moved / m.diagonal : 0.0;
+      const bool small_step = max_move > 0 && moved <= max_move;
+      if (small_step) {
+        m.x.swap(m.g);
+        En = local_step(m.x.data(), nullptr, m.energy_from_solve);
+      } else if (lbfgs && !first_from_guess) {
         En = lbfgs_iteration(E, res);
       } else {
         if (aa && !first_from_guess) {
@@ -1163,7 +1256,15 @@ class ArapSolver {
       res.time_history.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       const double drop = E - En;
       E = En;
-      if (m.opts.on_iteration && !m.opts.on_iteration(res.iterations, En, res.time_history.back())) break;
+      if (m.opts.on_iteration && !m.opts.on_iteration(res.iterations, En, res.time_history.back())) {
+        res.stop = ArapStop::Callback;
+        break;
+      }
+      if (small_step) {
+        res.converged = true;
+        res.stop = ArapStop::DisplacementTolerance;
+        break;
+      }
       if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
         // A momentum step can stall where the energy turns; the next
         // (plain) step decides.
@@ -1172,6 +1273,11 @@ class ArapSolver {
           continue;
         }
         res.converged = true;
+        res.stop = ArapStop::EnergyTolerance;
+        break;
+      }
+      if (m.opts.max_seconds > 0 && res.time_history.back() >= m.opts.max_seconds) {
+        res.stop = ArapStop::TimeBudget;
         break;
       }
     }
@@ -1185,7 +1291,47 @@ class ArapSolver {
           U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
     for (Eigen::Index h = 0; h < nh; ++h)
       for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
+    move_followers(U);
     return Status::Ok();
+  }
+
+  /// Largest |g_i - x_i| over the free vertices (g: the global step's solution from x).
+  double plain_step_length() const {
+    const Model& m = model_;
+    double worst = 0;
+    for (int i = 0; i < m.op.n; ++i) {
+      double d2 = 0;
+      for (int d = 0; d < Dim; ++d) {
+        const double t = static_cast<double>(m.g[i * Dim + d]) - static_cast<double>(m.x[i * Dim + d]);
+        d2 += t * t;
+      }
+      if (m.free[i] && !(d2 <= worst)) worst = d2;  // a NaN step is never small
+    }
+    return std::sqrt(worst);
+  }
+
+  /// Rigid motions of the follower components (detail/arap_followers.hpp),
+  /// fitted to U's solved rows.
+  template <class DerivedU>
+  void move_followers(Eigen::MatrixBase<DerivedU>& U) const {
+    const Model& m = model_;
+    const auto& fl = m.followers;
+    using MatD = Eigen::Matrix<double, Dim, Dim>;
+    using VecD = Eigen::Matrix<double, Dim, 1>;
+    const auto solved = [&U](int i, int d) { return static_cast<double>(U(i, d)); };
+    for (int f = 0; f < fl.count(); ++f) {
+      if (!fl.moves[f]) continue;
+      MatD M;
+      VecD b_cg;
+      fl.cross_covariance(f, m.V_in.data(), solved, M, b_cg);
+      const MatD R = detail::closest_rotation_double<Dim>(M, RotationMethod::Fast);  // Umeyama eq. (39), s = 1
+      const VecD t = b_cg - R * fl.rest_centroid[f];                                // eq. (40)
+      for (int k = fl.vertex_start[f]; k < fl.vertex_start[f + 1]; ++k) {
+        const int v = fl.vertices[k];
+        const VecD u = R * Eigen::Map<const VecD>(&m.V_in[std::size_t(v) * Dim]) + t;
+        for (int d = 0; d < Dim; ++d) U(v, d) = static_cast<typename DerivedU::Scalar>(u[d]);
+      }
+    }
   }
 
   Model model_;

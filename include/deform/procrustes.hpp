@@ -25,12 +25,14 @@
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <string>
 #include <type_traits>
 
 #include "deform/detail/guard.hpp"
+#include "deform/detail/parallel.hpp"
 #include "deform/detail/rotation_kernels.hpp"
 #include "deform/detail/rotation_simd.hpp"
 #include "deform/status.hpp"
@@ -124,7 +126,8 @@ Status closest_rotation(const Eigen::Matrix<Scalar, Dim, Dim>& M, Eigen::Matrix<
 /// by the scalar path), so every element meets the same bar as the scalar
 /// call. Float batches certify each lane to 1e-8 |M|_F before rounding to
 /// float (kQcpCertTolFloat), which needs fewer Newton steps. `threads` > 1
-/// splits the range with OpenMP when compiled with it.
+/// splits the range over the library's worker threads (from 512 matrices a
+/// thread); the first such call starts the workers.
 template <class Scalar, int Dim>
 void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R,
                        std::size_t n, RotationMethod method = RotationMethod::Fast, int threads = 1) {
@@ -137,22 +140,12 @@ void closest_rotations(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<S
     }
     for (std::size_t i = b; i < e; ++i) R[i] = closest_rotation<Scalar, Dim>(M[i], method);
   };
-#ifdef _OPENMP
-  if (threads > 1 && n >= 256) {
-    const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>(threads) * 4;
-    const std::size_t chunk = (n + static_cast<std::size_t>(chunks) - 1) / static_cast<std::size_t>(chunks);
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::ptrdiff_t c = 0; c < chunks; ++c) {
-      const std::size_t b = static_cast<std::size_t>(c) * chunk;
-      const std::size_t e = b + chunk < n ? b + chunk : n;
-      if (b < e) range(b, e);
-    }
-    return;
-  }
-#else
-  (void)threads;
-#endif
-  range(0, n);
+  // Parts are int-indexed: a batch beyond 2^30 matrices runs its tail on the caller.
+  const std::size_t split = std::min<std::size_t>(n, std::size_t(1) << 30);
+  if (threads > 1) detail::reserve_threads(threads);
+  detail::parallel_chunks(static_cast<int>(split), threads,
+                          [&](int b, int e) { range(static_cast<std::size_t>(b), static_cast<std::size_t>(e)); });
+  if (split < n) range(split, n);
 }
 
 /// Warm-started form for callers holding last step's rotation R_prev (ARAP

@@ -19,6 +19,7 @@
 
 #include "deform/clusters.hpp"
 #include "deform/detail/guard.hpp"
+#include "deform/detail/parallel.hpp"
 #include "deform/detail/shape_matching_kernels.hpp"
 #include "deform/detail/shape_matching_lattice.hpp"
 #include "deform/procrustes.hpp"
@@ -221,6 +222,7 @@ class ShapeMatching {
                              options.integrator != opt_.integrator;
       opt_ = options;
       threads_ = detail::resolve_threads(opt_.threads);
+      if (n_ >= 2 * detail::kCostlyItems) detail::reserve_threads(threads_);
       setup_planes();
       if (k_changed) factor_dirty_ = true, matrix_dirty_ = true;
       wake_all();
@@ -450,6 +452,7 @@ class ShapeMatching {
     t.n_ = n;
     t.opt_ = options;
     t.threads_ = detail::resolve_threads(options.threads);
+    if (n >= 2 * detail::kCostlyItems) detail::reserve_threads(t.threads_);
     t.x0_ = X0.template cast<Scalar>();
     t.x_ = t.x0_;
     t.v_ = PointMatrix::Zero(n, Dim);
@@ -695,7 +698,7 @@ class ShapeMatching {
         Apq_[c] = opt_.plasticity ? Mat(A * Sp_[c].transpose()) : A;
         Abuf_[c] = Apq_[c];
         Rbuf_[c] = R_[c];
-      });
+      }, detail::kCostlyItems);
     } else {
       detail::parallel_for(n_active, threads_, [&](int a) {
         const int c = all ? a : active_[a];
@@ -723,7 +726,7 @@ class ShapeMatching {
         cm_[c] = ref + cm / W_[c];
         Abuf_[a] = Apq_[c];
         Rbuf_[a] = R_[c];
-      });
+      }, detail::kCostlyItems);
     }
     // Explicit: the certified batch method, whose exact optimum (Apq R^T
     // symmetric) is what makes the goals torque-free (angular momentum to
@@ -776,7 +779,7 @@ class ShapeMatching {
           if (Sp.allFinite()) Sp_[c] = Sp;
         }
       }
-    });
+    }, detail::kCostlyItems);
   }
 
   static Mat linear_goal(Mat A, const Mat& R) {
@@ -803,7 +806,7 @@ class ShapeMatching {
         p[Dim * Dim + r] = t(r);
       }
       if (with_coef) p[Dim * Dim + Dim] = a;
-    });
+    }, detail::kCostlyItems);
     return lattice_.sum(ch);
   }
 

@@ -87,6 +87,13 @@ struct CountCholmodAllocations {
 
 }  // namespace
 
+// The replacements below pair malloc with free. GCC 12 still warns when it
+// inlines a library vector's operator delete next to the replaced operator
+// new (-Wmismatched-new-delete): a false positive for replaced operators.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 void* operator new(std::size_t n) {
   note_allocation();
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -122,6 +129,7 @@ std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::M
   using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   o.max_iterations = 12;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   deform::ArapSolver<Scalar, 3> solver;
   REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
   REQUIRE(solver.is_supernodal() == (o.cholmod_mode == deform::CholmodMode::Supernodal));

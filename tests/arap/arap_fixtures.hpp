@@ -3,10 +3,13 @@
 
 #include <catch2/catch.hpp>
 #include <deform/arap.hpp>
+#include <deform/io/obj.hpp>
 #include <deform/mesh/generators.hpp>
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <fstream>
+#include <string>
 #include <vector>
 
 namespace arap_test {
@@ -51,6 +54,18 @@ inline deform::ArapResult compute_and_solve(deform::ArapSolver<double, 3>& solve
   deform::ArapResult r = solver.solve(P, U);
   REQUIRE(r.status.ok());
   return r;
+}
+
+/// Reads ../shared/meshes/NAME.obj into V, F; false, with a WARN saying the
+/// test is skipped, when the shared folder is absent.
+inline bool shared_mesh(const std::string& name, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+  const std::string path = DEFORM_SHARED_DIR "/meshes/" + name + ".obj";
+  if (!std::ifstream(path)) {
+    WARN("skipped: " << path << " not found");
+    return false;
+  }
+  REQUIRE(deform::read_obj(path, V, F).ok());
+  return true;
 }
 
 /// Largest increase along an energy history (<= 0 when non-increasing).

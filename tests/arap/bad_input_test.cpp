@@ -211,18 +211,24 @@ TEST_CASE("ARAP: a failed compute keeps the previous factorization usable") {
   solver.compute(s.V, s.F, {});
   CHECK(mentions(solver.info(), "has no handle"));
   still_usable("no handles");
+  // A vertex only a zero-area triangle uses is a component without a handle.
   Eigen::MatrixXd V_extra(s.V.rows() + 1, 3);
   V_extra << s.V, Eigen::RowVector3d(9, 9, 9);
-  solver.compute(V_extra, s.F, s.h);
-  CHECK(mentions(solver.info(), "vertex " + std::to_string(s.V.rows())));
-  still_usable("an unreferenced vertex");
+  Eigen::MatrixXi F_extra(s.F.rows() + 1, 3);
+  const int extra = static_cast<int>(s.V.rows());
+  F_extra << s.F, Eigen::RowVector3i(extra, extra, extra);
+  ArapOptions strict;
+  strict.unhandled_components = UnhandledComponents::Error;
+  solver.compute(V_extra, F_extra, s.h, strict);
+  CHECK(mentions(solver.info(), "vertex " + std::to_string(extra) + " is referenced by no non-degenerate simplex"));
+  still_usable("a vertex in degenerate simplices only, under Error");
   std::vector<int> h = s.h;
   h.push_back(h.front());
   solver.compute(s.V, s.F, h);  // same mesh: the handle-change path
   still_usable("a repeated handle");
 }
 
-TEST_CASE("ARAP: a component without handles is named, KeepInPlace leaves it") {
+TEST_CASE("ARAP: a component without handles is named under Error, KeepInPlace leaves it") {
   Scene a = bar();
   // Second copy, shifted, no handles.
   const Eigen::Index n = a.V.rows();
@@ -231,10 +237,11 @@ TEST_CASE("ARAP: a component without handles is named, KeepInPlace leaves it") {
   Eigen::MatrixXi F(2 * a.F.rows(), 3);
   F << a.F, a.F.array() + static_cast<int>(n);
   ArapSolver<double, 3> solver;
-  CHECK(solver.compute(V, F, a.h).info().code() == StatusCode::InvalidInput);
+  ArapOptions o;
+  o.unhandled_components = UnhandledComponents::Error;
+  CHECK(solver.compute(V, F, a.h, o).info().code() == StatusCode::InvalidInput);
   CHECK(mentions(solver.info(), "component 1 of 2"));
   CHECK(mentions(solver.info(), "including vertex " + std::to_string(n)));
-  ArapOptions o;
   o.unhandled_components = UnhandledComponents::KeepInPlace;
   REQUIRE(solver.compute(V, F, a.h, o).info().ok());
   CHECK(mentions(solver.info(), "kept 1 components"));
@@ -247,20 +254,27 @@ TEST_CASE("ARAP: a component without handles is named, KeepInPlace leaves it") {
   CHECK(arap_test::max_increase(r.energy_history) <= 1e-12 * r.initial_energy);
 }
 
-TEST_CASE("ARAP: unreferenced vertices are named, or kept in place") {
+TEST_CASE("ARAP: an unreferenced vertex is no error in any mode and keeps its row of U") {
   Scene s = bar();
   Eigen::MatrixXd V(s.V.rows() + 1, 3);
   V << s.V, Eigen::RowVector3d(9, 9, 9);
   const int lonely = static_cast<int>(s.V.rows());
   ArapSolver<double, 3> solver;
-  CHECK(solver.compute(V, s.F, s.h).info().code() == StatusCode::InvalidInput);
-  CHECK(mentions(solver.info(), "vertex " + std::to_string(lonely) + " is referenced by no"));
-  ArapOptions o;
-  o.unhandled_components = UnhandledComponents::KeepInPlace;
-  REQUIRE(solver.compute(V, s.F, s.h, o).info().ok());
+  for (const auto mode : {UnhandledComponents::Error, UnhandledComponents::KeepInPlace, UnhandledComponents::FollowNearest}) {
+    ArapOptions o;
+    o.unhandled_components = mode;
+    REQUIRE(solver.compute(V, s.F, s.h, o).info().ok());
+    CHECK(solver.unreferenced_vertices() == 1);
+    CHECK(mentions(solver.info(), "1 vertices referenced by no simplex"));
+    CHECK(solver.kept_components() == 0);
+    CHECK(solver.following_components() == 0);
+    Eigen::MatrixXd U = V;
+    U(lonely, 0) = 0.125;  // whatever the caller had there stays
+    const Eigen::RowVector3d before = U.row(lonely);
+    REQUIRE(solver.solve(s.P, U).status.ok());
+    CHECK(U.row(lonely) == before);
+  }
   Eigen::MatrixXd U = V;
-  REQUIRE(solver.solve(s.P, U).status.ok());
-  CHECK(U.row(lonely) == V.row(lonely));
   // As a handle it is fine without any option, and goes to its target.
   auto h = s.h;
   h.push_back(lonely);
@@ -310,14 +324,9 @@ TEST_CASE("ARAP: non-manifold edges are reported and solved through") {
 }
 
 TEST_CASE("ARAP: the teapot (4 components, seams)") {
-  const std::string path = DEFORM_SHARED_DIR "/meshes/teapot.obj";
-  if (!std::ifstream(path)) {
-    WARN("skipped: " << path << " not found");
-    return;
-  }
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
-  REQUIRE(deform::read_obj(path, V, F).ok());
+  if (!arap_test::shared_mesh("teapot", V, F)) return;
   Eigen::VectorXi comp;
   const int ncomp = deform::mesh::connected_components(F, V.rows(), comp);
   REQUIRE(ncomp == 4);
@@ -333,10 +342,11 @@ TEST_CASE("ARAP: the teapot (4 components, seams)") {
   Eigen::MatrixXd P(2, 3);
   P << V.row(lo), V.row(hi) + Eigen::RowVector3d(0.3, 0.2, 0);
   ArapSolver<double, 3> solver;
-  CHECK(solver.compute(V, F, h).info().code() == StatusCode::InvalidInput);
+  ArapOptions o;
+  o.unhandled_components = UnhandledComponents::Error;
+  CHECK(solver.compute(V, F, h, o).info().code() == StatusCode::InvalidInput);
   CHECK(mentions(solver.info(), "connected component 1 of 4"));
   CHECK(mentions(solver.info(), "has no handle"));
-  ArapOptions o;
   o.unhandled_components = UnhandledComponents::KeepInPlace;
   o.max_iterations = 20;
   REQUIRE(solver.compute(V, F, h, o).info().ok());

@@ -29,6 +29,7 @@ TEST_CASE("ARAP: plain solves on needle triangles report the energy of U and nev
     ArapOptions o;
     o.acceleration = ArapAcceleration::None;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     o.max_iterations = 50;
     ArapSolver<double, 2> solver;
     REQUIRE(solver.compute(V2, F, h, o).info().ok());
@@ -86,6 +87,7 @@ TEST_CASE("ARAP: a 3D triangle mesh in any units solves as the same mesh at unit
   ArapOptions o;
   o.acceleration = ArapAcceleration::None;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.max_iterations = 20;
   ArapSolver<double, 3> unit;
   Eigen::MatrixXd U1;

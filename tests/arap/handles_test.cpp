@@ -57,6 +57,7 @@ ArapOptions fixed_iterations(int iterations) {
   o.acceleration = deform::ArapAcceleration::None;
   o.max_iterations = iterations;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   return o;
 }
 

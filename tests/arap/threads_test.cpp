@@ -33,6 +33,7 @@ void compare_thread_counts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, d
   o.energy = energy;
   o.max_iterations = 8;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.acceleration = acceleration;
   deform::ArapSolver<Scalar, 3> one, two;
   compute_on_one_and_two_threads(V, F, h, o, one, two);
@@ -91,6 +92,7 @@ TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-pl
   deform::ArapOptions o;
   o.max_iterations = 6;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.roi = roi;
   o.unhandled_components = deform::UnhandledComponents::KeepInPlace;
   deform::ArapSolver<double, 3> one, two;

@@ -21,6 +21,7 @@ void check_rigid(const DV& V, const Eigen::MatrixXi& F, const std::vector<int>& 
   o.energy = energy;
   o.max_iterations = 500;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   ArapSolver<Scalar, Dim> solver;
   const MatX Vs = V.template cast<Scalar>();
   REQUIRE(solver.compute(Vs, F, h, o).info().ok());
@@ -45,6 +46,7 @@ TEST_CASE("ARAP on tets: rigid motions for every energy, bending is monotone") {
   ArapOptions o;
   o.energy = ArapEnergy::Elements;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.max_iterations = 40;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, T, h, o).info().ok());
@@ -78,6 +80,7 @@ TEST_CASE("ARAP float agrees with double in 3D") {
   ArapOptions o;
   o.max_iterations = 30;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   ArapSolver<double, 3> sd;
   ArapSolver<float, 3> sf;
   REQUIRE(sd.compute(V, F, h, o).info().ok());
@@ -108,6 +111,7 @@ void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V
   o.energy = energy;
   o.max_iterations = 20000;
   o.tolerance = 1e-6;
+  o.displacement_tolerance = 0;  // the energy rule alone
   o.acceleration = ArapAcceleration::None;
   ArapSolver<Scalar, Dim> plain, fast;
   const MatX Vs = V.template cast<Scalar>(), Ps = P.template cast<Scalar>();
@@ -141,6 +145,7 @@ void check_against_plain(ArapAcceleration acceleration, const Eigen::MatrixXd& V
     o.acceleration = ArapAcceleration::None;
     o.max_iterations = 1;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     REQUIRE(plain.compute(Vs, F, h, o).info().ok());
     MatX U1 = Ul;
     const auto r1 = plain.solve(Ps, U1);
@@ -237,6 +242,7 @@ TEST_CASE("ARAP Nesterov: stops where a plain step lowers the energy by less tha
   o.acceleration = ArapAcceleration::Nesterov;
   o.max_iterations = 5000;
   o.tolerance = 1e-6;
+  o.displacement_tolerance = 0;  // the energy rule alone
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   Eigen::MatrixXd U = V;
@@ -247,6 +253,7 @@ TEST_CASE("ARAP Nesterov: stops where a plain step lowers the energy by less tha
   o.acceleration = ArapAcceleration::None;
   o.max_iterations = 1;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   const auto r1 = solver.solve(P, U);
   REQUIRE(r1.status.ok());
@@ -269,6 +276,7 @@ TEST_CASE("ARAP L-BFGS and Nesterov: rigid handle motions stay rigid, switching 
     ArapOptions o;
     o.max_iterations = 300;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     o.acceleration = acceleration;
     ArapSolver<double, 3> solver;
     REQUIRE(solver.compute(V, F, h, o).info().ok());
@@ -327,6 +335,7 @@ TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, sam
   o.roi = roi;
   o.max_iterations = 50;
   o.tolerance = 0;
+  o.displacement_tolerance = 0;
   o.acceleration = ArapAcceleration::None;  // plain: the two set-ups agree to rounding
   ArapSolver<double, 3> local;
   REQUIRE(local.compute(V, F, h, o).info().ok());
@@ -405,6 +414,7 @@ TEST_CASE("ARAP: obtuse triangles (negative cotangents), with and without clampi
     o.clamp_negative_weights = clamp;
     o.max_iterations = 300;
     o.tolerance = 0;
+    o.displacement_tolerance = 0;
     ArapSolver<double, 3> solver;
     Eigen::MatrixXd U;
     const auto r = arap_test::compute_and_solve(solver, V, F, h, P, o, U);

@@ -157,3 +157,21 @@ TEST_CASE("CHOLMOD orderings all solve, and the choice reaches the analysis") {
   }
   CHECK(fill[2] != fill[1]);  // a different permutation (METIS wins on large grids only)
 }
+
+TEST_CASE("CHOLMOD calls keep OpenBLAS's own pool on one thread and restore its count after") {
+  if (!openblas_get_parallel || openblas_get_parallel() != 1) {
+    WARN("skipped: the BLAS loaded is not OpenBLAS's pthreads build");
+    return;
+  }
+  const int before = openblas_get_num_threads();
+  {
+    const deform::detail::BlasThreads scope;
+    CHECK(openblas_get_num_threads() == 1);
+  }
+  CHECK(openblas_get_num_threads() == before);
+  deform::detail::CholmodLLT llt;
+  const auto A = laplacian_1d(50);
+  REQUIRE(llt.analyze(A).ok());
+  REQUIRE(llt.factorize(A).ok());
+  CHECK(openblas_get_num_threads() == before);
+}

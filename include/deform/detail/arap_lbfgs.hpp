@@ -22,9 +22,7 @@
 #include <cmath>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "deform/detail/parallel.hpp"
 
 namespace deform::detail {
 
@@ -238,11 +236,8 @@ class Lbfgs {
  private:
   static constexpr int kSums = 2 * kMaxMemory + 4;
   // Two threads pay from here: the local step's threads wrote the gradient's
-  // halves, so each pass reads its half from its own core's cache. In
-  // one-off interleaved A/Bs on the bench's twisted tube at 1k vertices (3k
-  // unknowns), L-BFGS iterations took 6-8% less time than with one thread;
-  // on the bent grid 7% less in one pair of two and 2% more in the other,
-  // and the same at 540 vertices.
+  // halves, so each pass reads its half from its own core's cache
+  // (docs/performance.md).
   static constexpr Eigen::Index kParallelFrom = 1 << 11;
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMemory, kMaxMemory>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMemory, 1>;
@@ -251,18 +246,12 @@ class Lbfgs {
   /// each thread's kSums partial sums start at zero and are added into out.
   template <class Body>
   void parallel_sum(Body&& body, double* out) {
-#ifdef _OPENMP
     if (threads_ > 1 && N_ >= kParallelFrom) {
       double partial[2][kSums] = {};
-#pragma omp parallel num_threads(2)
-      {
-        const int T = omp_get_num_threads(), t = omp_get_thread_num();
-        body(N_ * t / T, N_ * (t + 1) / T, partial[t]);
-      }
+      parallel_parts(2, 2, [&](int t) { body(N_ * t / 2, N_ * (t + 1) / 2, partial[t]); });
       for (int s = 0; s < kSums; ++s) out[s] = partial[0][s] + partial[1][s];
       return;
     }
-#endif
     body(0, N_, out);
   }
 

@@ -22,12 +22,14 @@
 #include <algorithm>
 #include <vector>
 
+#include "deform/detail/parallel.hpp"
+
 namespace deform::detail {
 
 template <class Scalar>
 class Nesterov {
  public:
-  /// N unknowns; `threads` OpenMP threads for the pass (from kParallelFrom unknowns a thread).
+  /// N unknowns; `threads` threads for the pass (from kParallelFrom unknowns a thread).
   void init(Eigen::Index N, int threads) {
     plain_.assign(static_cast<std::size_t>(N), Scalar(0));
     threads_ = std::max(threads, 1);
@@ -48,18 +50,15 @@ class Nesterov {
     const Scalar b = static_cast<Scalar>(beta);
     if (k_ == 0) {  // x_prev may be stale (even inf, after a failed solve): not read
       std::copy(gi, gi + n, y);
-    } else if (threads_ > 1 && n >= kParallelFrom * threads_) {
-      // A parallel region only here: even with if (false) one allocates a
-      // team on every call (seen under the sanitizers' build).
-#ifdef _OPENMP
-#pragma omp parallel for simd num_threads(threads_) schedule(static)
-#endif
-      for (long i = 0; i < n; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
     } else {
+      const int parts = part_count(n, threads_, kParallelFrom);
+      parallel_parts(threads_, parts, [&](int p) {
+        const long b0 = part_begin(n, p, parts), b1 = part_begin(n, p + 1, parts);
 #ifdef _OPENMP
 #pragma omp simd
 #endif
-      for (long i = 0; i < n; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
+        for (long i = b0; i < b1; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
+      });
     }
     plain_.swap(g);
     ++k_;

@@ -11,22 +11,27 @@
 
 #include <cholmod.h>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "deform/detail/parallel.hpp"
 #include "deform/status.hpp"
+
+// OpenBLAS's thread controls, when OpenBLAS is the BLAS that CHOLMOD loaded
+// (weak: null with any other BLAS).
+extern "C" {
+int openblas_get_parallel(void) __attribute__((weak));
+int openblas_get_num_threads(void) __attribute__((weak));
+void openblas_set_num_threads(int) __attribute__((weak));
+}
 
 namespace deform {
 
@@ -50,6 +55,52 @@ enum class CholmodOrdering {
 
 namespace detail {
 
+/// While alive, OpenBLAS runs BLAS on the calling thread, and its thread
+/// count is restored after. The library's threads parallelize CHOLMOD's work
+/// (the split factor); BLAS's own threads would spin against them and
+/// anything else on the cores (docs/performance.md): the pthreads build's
+/// pool for about 0.1 s after each threaded call, the OpenMP build's teams
+/// at their barriers. The pthreads build is set with
+/// openblas_set_num_threads; the OpenMP build follows the calling thread's
+/// OpenMP thread count, set with omp_set_num_threads (when this translation
+/// unit has OpenMP; else it is left alone).
+class BlasThreads {
+ public:
+  BlasThreads() {
+    if (!openblas_get_parallel || !openblas_get_num_threads || !openblas_set_num_threads) return;
+    const int build = openblas_get_parallel();  // 0: sequential, 1: pthreads, 2: OpenMP
+    if (build == 1) {
+      const int now = openblas_get_num_threads();
+      if (now > 1) {
+        saved_ = now;
+        openblas_set_num_threads(1);
+      }
+    }
+#ifdef _OPENMP
+    if (build == 2) {
+      const int now = omp_get_max_threads();
+      if (now > 1) {
+        saved_omp_ = now;
+        saved_ = openblas_get_num_threads();  // some versions lower their own count to follow
+        omp_set_num_threads(1);
+      }
+    }
+#endif
+  }
+  ~BlasThreads() {
+    if (saved_ > 0 && openblas_get_num_threads() != saved_) openblas_set_num_threads(saved_);
+#ifdef _OPENMP
+    if (saved_omp_ > 0) omp_set_num_threads(saved_omp_);
+#endif
+  }
+  BlasThreads(const BlasThreads&) = delete;
+  BlasThreads& operator=(const BlasThreads&) = delete;
+
+ private:
+  int saved_ = 0;      // pthreads build: its count before
+  int saved_omp_ = 0;  // OpenMP build: the calling thread's OpenMP count before
+};
+
 class CholmodLLT {
  public:
   using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
@@ -59,10 +110,11 @@ class CholmodLLT {
   CholmodLLT(const CholmodLLT&) = delete;
   /// Below this size one thread factors as fast as two (the split costs a pass).
   static constexpr Eigen::Index kMinSplitSize = 4096;
-  /// From this size a split factor is computed supernodal (BLAS-3, one
-  /// thread plus BLAS's) and then converted to the simplicial form that the
-  /// two-thread solve runs on: up-looking rows cost more than that there.
-  static constexpr Eigen::Index kSupernodalSplitSize = 300000;
+  /// From this size a split factor is computed supernodal (BLAS-3 on the
+  /// calling thread, see BlasThreads) and then converted to the simplicial
+  /// form that the two-thread solve runs on: up-looking rows cost more than
+  /// that there (docs/performance.md).
+  static constexpr Eigen::Index kSupernodalSplitSize = 50000;
   CholmodLLT& operator=(const CholmodLLT&) = delete;
   CholmodLLT(CholmodLLT&& other) noexcept { start(); swap(other); }
   CholmodLLT& operator=(CholmodLLT&& other) noexcept {
@@ -164,6 +216,7 @@ class CholmodLLT {
 
   /// Numeric factorization of A, whose pattern must match the analyzed one.
   Status factorize(const SparseMatrix& A) {
+    const BlasThreads blas;
     if (!factor_) return Status::not_initialized("CHOLMOD: factorize before analyze");
     if (A.rows() != n_ || A.cols() != n_) return Status::invalid_input("CHOLMOD: size changed since analyze");
     numeric_ok_ = false;
@@ -229,6 +282,8 @@ class CholmodLLT {
  private:
   template <bool Interleaved>
   Status solve_layout(const double* B, double* X, Eigen::Index k) {
+    std::optional<BlasThreads> blas;  // only a supernodal factor's solve calls BLAS
+    if (factor_ && factor_->is_super) blas.emplace();
     if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
     if (takes_split_solve(k)) {
       const std::size_t size = split_work_size(k);
@@ -441,19 +496,10 @@ class CholmodLLT {
       backward(j0, j1);
       scatter(j0, j1);
     };
-#ifdef _OPENMP
-#pragma omp parallel num_threads(threads_ > 1 ? 2 : 1)
-    {
-      const int T = omp_get_num_threads(), t = omp_get_thread_num();
-      for (int h = t; h < 2; h += T) half_forward(h);
-#pragma omp barrier
-#pragma omp single
-      separator();
-      for (int h = t; h < 2; h += T) half_backward(h);
-    }
-#else
-    half_forward(0), half_forward(1), separator(), half_backward(0), half_backward(1);
-#endif
+    const int threads = threads_ > 1 ? 2 : 1;
+    parallel_parts(threads, 2, half_forward);
+    separator();
+    parallel_parts(threads, 2, half_backward);
   }
 
   /// The cut of analyze(): perm orders half 1 (perm[0, k1)), half 2

@@ -91,8 +91,8 @@ inline bool tet_cotangent_weights(const Eigen::Vector3d p[4], double rel_tol, do
 template <int Dim>
 bool simplex_cotangent_weights(int nv, const Eigen::Matrix<double, Dim, 1>* p_in, double rel_tol, double* w) {
   // Scaled to unit size first (detail/unit_scale.hpp): the same weights, but
-  // the degeneracy test's fourth powers (3D triangles) do not overflow (a
-  // review saw 3D triangles at 1e80 all called degenerate).
+  // the degeneracy test's fourth powers (3D triangles) neither overflow nor
+  // underflow, so a triangle's verdict does not depend on its units.
   Eigen::Matrix<double, Dim, 1> p[4];
   const int e = unit_exponent(p_in, nv);
   for (int c = 0; c < nv; ++c) p[c] = p_in[c] * std::ldexp(1.0, -e);

@@ -1,14 +1,69 @@
-// Two independent jobs on two OpenMP threads, shared by the ARAP set-up and
-// the split CHOLMOD factorization.
+// Parallel helpers shared by every module: the thread-count rule and the
+// loops that split work over the WorkerPool (detail/worker_pool.hpp).
 #pragma once
 
+#include <algorithm>
 #include <exception>
+
+#include "deform/detail/worker_pool.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace deform::detail {
 
-/// Runs a() and b(), at once on two OpenMP threads when `parallel` (one after
-/// the other without OpenMP); an exception from either is rethrown here
-/// after both have finished.
+/// Threads for an option's value: n > 0 is n; 0 is OpenMP's default
+/// (OMP_NUM_THREADS, else the cores); 1 without OpenMP.
+inline int resolve_threads(int requested) {
+#ifdef _OPENMP
+  return requested > 0 ? requested : omp_get_max_threads();
+#else
+  (void)requested;
+  return 1;
+#endif
+}
+
+/// Items a part must hold before a loop splits: a job costs a few
+/// microseconds to hand out, so a part should take longer than that.
+/// kCheapItems: a few arithmetic operations an item (a particle update);
+/// kCostlyItems: a 3x3 fit or a cluster's sums.
+constexpr int kCheapItems = 8192;
+constexpr int kCostlyItems = 512;
+
+/// Parts of [0, n) for `threads` threads, each at least `grain` items.
+inline int part_count(long n, int threads, long grain) {
+  if (threads <= 1 || n < 2 * grain) return 1;
+  return static_cast<int>(std::min<long>(threads, n / grain));
+}
+
+/// Item range [begin, end) of part p of `parts` over [0, n).
+inline long part_begin(long n, int p, int parts) { return static_cast<long>(static_cast<long double>(n) * p / parts); }
+
+/// for (i = 0; i < n; ++i) body(i), in contiguous parts.
+template <class Body>
+void parallel_for(int n, int threads, Body&& body, int grain = kCheapItems) {
+  const int parts = part_count(n, threads, grain);
+  parallel_parts(threads, parts, [&](int p) {
+    const int b = static_cast<int>(part_begin(n, p, parts)), e = static_cast<int>(part_begin(n, p + 1, parts));
+    for (int i = b; i < e; ++i) body(i);
+  });
+}
+
+/// body(begin, end) over contiguous parts of [0, n) (batch kernels that take
+/// a pointer range).
+template <class Body>
+void parallel_chunks(int n, int threads, Body&& body, int grain = kCostlyItems) {
+  if (n <= 0) return;
+  const int parts = part_count(n, threads, grain);
+  parallel_parts(threads, parts, [&](int p) {
+    const int b = static_cast<int>(part_begin(n, p, parts)), e = static_cast<int>(part_begin(n, p + 1, parts));
+    if (e > b) body(b, e);
+  });
+}
+
+/// Runs a() and b(), at once on two threads when `parallel`, else one after
+/// the other; an exception from either is rethrown after both finished.
 template <class A, class B>
 void run_both(bool parallel, A&& a, B&& b) {
   std::exception_ptr error[2];
@@ -19,21 +74,7 @@ void run_both(bool parallel, A&& a, B&& b) {
       error[which] = std::current_exception();
     }
   };
-#ifdef _OPENMP
-  if (parallel) {
-#pragma omp parallel sections num_threads(2)
-    {
-#pragma omp section
-      run(0);
-#pragma omp section
-      run(1);
-    }
-  } else
-#endif
-  {
-    (void)parallel;
-    run(0), run(1);
-  }
+  parallel_parts(parallel ? 2 : 1, 2, run);
   for (const std::exception_ptr& e : error)
     if (e) std::rethrow_exception(e);
 }

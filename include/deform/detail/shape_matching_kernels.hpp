@@ -1,15 +1,11 @@
-// Internals of deform::ShapeMatching: small fixed-size kernels and the
-// parallel-for helper. Not part of the public API.
+// Internals of deform::ShapeMatching: small fixed-size kernels. Not part of
+// the public API.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace deform::detail {
 
@@ -59,52 +55,6 @@ bool normalize_volume(Mat& A) {
   if (!(d > Scalar(1e-12))) return false;
   A /= std::pow(d, Scalar(1) / Scalar(Mat::RowsAtCompileTime));
   return std::isfinite(static_cast<double>(A.sum()));
-}
-
-/// Threads to use: 0 means OpenMP's default; 1 without OpenMP.
-inline int resolve_threads(int requested) {
-#ifdef _OPENMP
-  return requested > 0 ? requested : omp_get_max_threads();
-#else
-  (void)requested;
-  return 1;
-#endif
-}
-
-/// for (i = 0; i < n; ++i) body(i), split statically over `threads`.
-template <class Body>
-void parallel_for(int n, int threads, Body&& body) {
-#ifdef _OPENMP
-  if (threads > 1 && n > 256) {
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (int i = 0; i < n; ++i) body(i);
-    return;
-  }
-#else
-  (void)threads;
-#endif
-  for (int i = 0; i < n; ++i) body(i);
-}
-
-/// Runs body(begin, end) on `threads` contiguous chunks of [0, n) (batch
-/// kernels such as closest_rotations take a pointer range).
-template <class Body>
-void parallel_chunks(int n, int threads, Body&& body) {
-#ifdef _OPENMP
-  if (threads > 1 && n > 256) {
-#pragma omp parallel num_threads(threads)
-    {
-      const int t = omp_get_thread_num(), T = omp_get_num_threads();
-      const int b = static_cast<int>(static_cast<long long>(n) * t / T);
-      const int e = static_cast<int>(static_cast<long long>(n) * (t + 1) / T);
-      if (e > b) body(b, e);
-    }
-    return;
-  }
-#else
-  (void)threads;
-#endif
-  if (n > 0) body(0, n);
 }
 
 }  // namespace deform::detail
