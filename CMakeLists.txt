@@ -61,15 +61,24 @@ install(FILES
 # --- project-internal build settings (never exported) ----------------------------
 if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
   find_package(OpenMP)
-  add_library(deform_dev INTERFACE)
-  target_link_libraries(deform_dev INTERFACE deform)
-  target_compile_options(deform_dev INTERFACE -Wall -Wextra -Wpedantic)
+  # deform_dev_base: warnings, CHOLMOD, OpenMP, sanitizers; deform_dev adds
+  # -march=native (a bench that measures another ISA links the base only).
+  add_library(deform_dev_base INTERFACE)
+  target_link_libraries(deform_dev_base INTERFACE deform)
+  target_compile_options(deform_dev_base INTERFACE -Wall -Wextra -Wpedantic)
   if(CHOLMOD_FOUND)
-    target_link_libraries(deform_dev INTERFACE deform_cholmod)
+    target_link_libraries(deform_dev_base INTERFACE deform_cholmod)
   endif()
   if(OpenMP_CXX_FOUND)
-    target_link_libraries(deform_dev INTERFACE OpenMP::OpenMP_CXX)
+    target_link_libraries(deform_dev_base INTERFACE OpenMP::OpenMP_CXX)
   endif()
+  if(DEFORM_SANITIZE)
+    target_compile_options(deform_dev_base INTERFACE -fsanitize=address,undefined
+      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(deform_dev_base INTERFACE -fsanitize=address,undefined)
+  endif()
+  add_library(deform_dev INTERFACE)
+  target_link_libraries(deform_dev INTERFACE deform_dev_base)
   if(DEFORM_NATIVE)
     target_compile_options(deform_dev INTERFACE -march=native)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -77,11 +86,6 @@ if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
       # (_mm256_undefined_pd in avx512fintrin.h) when Eigen vectorizes.
       target_compile_options(deform_dev INTERFACE -Wno-maybe-uninitialized)
     endif()
-  endif()
-  if(DEFORM_SANITIZE)
-    target_compile_options(deform_dev INTERFACE -fsanitize=address,undefined
-      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-    target_link_options(deform_dev INTERFACE -fsanitize=address,undefined)
   endif()
 endif()
 

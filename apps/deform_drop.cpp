@@ -10,8 +10,8 @@
 // diagonal (as if it were 1 m), so a mesh falls the same whatever its units;
 // frames are written back in the input's units.
 #include <deform/clusters.hpp>
-#include <deform/detail/cotangent.hpp>
-#include <deform/shape_matching.hpp>
+#include <Eigen/Geometry>
+#include <deform/shape_matching_implicit.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -133,8 +133,9 @@ Eigen::VectorXd vertex_masses(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
   Eigen::VectorXd m = Eigen::VectorXd::Zero(n);
   if (!uniform)
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      const double a = deform::detail::triangle_double_area<3>(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
-                                                               V.row(F(f, 2)).transpose()) / 6.0;
+      const Eigen::Vector3d p0 = V.row(F(f, 0)).transpose(), p1 = V.row(F(f, 1)).transpose(),
+                            p2 = V.row(F(f, 2)).transpose();
+      const double a = (p1 - p0).cross(p2 - p0).norm() / 6.0;  // a third of the triangle's area
       if (std::isfinite(a))
         for (int k = 0; k < 3; ++k) m(F(f, k)) += a;
     }
@@ -190,7 +191,7 @@ int main(int argc, char** argv) {
   opt.threads = cli.threads;
 
   const Eigen::VectorXd masses = vertex_masses(V, F, cli.uniform_mass);
-  deform::ShapeMatching<double, 3> sim;
+  deform::ShapeMatchingImplicit<double, 3> sim;
   if (cli.kring) {
     std::vector<std::vector<int>> clusters;
     const deform::Status s = deform::kring_clusters(F, static_cast<int>(V.rows()), cli.rings, clusters);

@@ -1,6 +1,7 @@
 // Closest-rotation speed and accuracy, per method and input class.
 //
-// Writes OUT/procrustes.csv: scalar, dim, method, input, ns_per_rotation
+// Writes OUT/procrustes.csv (bench_procrustes_x86_64_v3, the same source built
+// with -march=x86-64-v3: OUT/procrustes_x86-64-v3.csv): scalar, dim, method, input, ns_per_rotation
 // (median over repeats of a batch, one thread), worst orthogonality
 // |R^T R - I|_F, worst |det R - 1|, worst suboptimality (long-double
 // reference), failures (any of the three above the bar: 1e-13 double, 1e-5
@@ -11,7 +12,7 @@
 // reference; 0 for M = 0 or non-finite M).
 // Then: python3 bench/peer_igl_fit_rotations.py --out OUT (needs PyPI libigl)
 //       /usr/bin/python3 bench/plot_procrustes.py --out OUT
-#include <deform/detail/rotation_inputs.hpp>
+#include <deform_test/rotation_inputs.hpp>
 #include <deform/procrustes.hpp>
 
 #include <cstdio>
@@ -25,7 +26,7 @@
 namespace {
 
 using deform::RotationMethod;
-using deform::detail::RotationInput;
+using deform_test::RotationInput;
 
 template <class Scalar, int Dim>
 using Mats = std::vector<Eigen::Matrix<Scalar, Dim, Dim>, Eigen::aligned_allocator<Eigen::Matrix<Scalar, Dim, Dim>>>;
@@ -40,7 +41,7 @@ template <class Scalar, int Dim>
 Row accuracy(const Mats<Scalar, Dim>& M, const Mats<Scalar, Dim>& R, long double bar) {
   Row r;
   for (std::size_t i = 0; i < M.size(); ++i) {
-    const auto e = deform::detail::rotation_error<Scalar, Dim>(M[i], R[i]);
+    const auto e = deform_test::rotation_error<Scalar, Dim>(M[i], R[i]);
     r.orth = std::fmax(r.orth, e.orth);
     r.det = std::fmax(r.det, e.det);
     r.sub = std::fmax(r.sub, e.subopt);
@@ -68,7 +69,7 @@ struct Bench {
 
   template <class Scalar, int Dim>
   void write(const char* method, RotationInput c, const Row& r) {
-    csv.row(std::is_same<Scalar, double>::value ? "double" : "float", Dim, method, deform::detail::to_string(c),
+    csv.row(std::is_same<Scalar, double>::value ? "double" : "float", Dim, method, deform_test::to_string(c),
             r.ns, double(r.orth), double(r.det), double(r.sub), r.failures, count);
   }
 
@@ -81,7 +82,7 @@ struct Bench {
       rec[0] = double(static_cast<int>(c));
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) rec[1 + 3 * i + j] = m(i, j);
-      rec[10] = double(deform::detail::optimal_trace_ratio<double, 3>(m));
+      rec[10] = double(deform_test::optimal_trace_ratio<double, 3>(m));
       dump->write(reinterpret_cast<const char*>(rec), sizeof rec);
     }
   }
@@ -89,7 +90,7 @@ struct Bench {
   template <class Scalar, int Dim>
   void run_class(RotationInput c) {
     const long double bar = std::is_same<Scalar, double>::value ? 1e-13L : 1e-5L;
-    deform::detail::RotationInputGenerator<Scalar, Dim> gen(2024 + static_cast<unsigned>(c));
+    deform_test::RotationInputGenerator<Scalar, Dim> gen(2024 + static_cast<unsigned>(c));
     const Mats<Scalar, Dim> M = gen.make(c, count);
     if constexpr (std::is_same<Scalar, double>::value && Dim == 3) {
       if (dump) dump_inputs(c, M);
@@ -121,7 +122,7 @@ struct Bench {
   }
 
   template <class Scalar>
-  void run_batch_warm(RotationInput c, const Mats<Scalar, 3>& M, deform::detail::RotationInputGenerator<Scalar, 3>& gen) {
+  void run_batch_warm(RotationInput c, const Mats<Scalar, 3>& M, deform_test::RotationInputGenerator<Scalar, 3>& gen) {
     constexpr int Dim = 3;
     const long double bar = std::is_same<Scalar, double>::value ? 1e-13L : 1e-5L;
     const bool gauss = c == RotationInput::Gaussian;
@@ -198,17 +199,23 @@ int main(int argc, char** argv) {
   const bench::Args args = bench::parse_args(argc, argv);
   const int count = args.quick() ? 512 : args.full() ? 16384 : 4096;
   const int repeats = args.quick() ? 3 : args.full() ? 31 : 11;
-  const std::string path = args.out + "/procrustes.csv";
+#ifdef DEFORM_BENCH_ISA_TAG
+  const std::string tag = DEFORM_BENCH_ISA_TAG;
+#else
+  const std::string tag;
+#endif
+  const std::string path = args.out + "/procrustes" + (tag.empty() ? "" : "_" + tag) + ".csv";
   bench::Csv csv(path, "scalar,dim,method,input,ns_per_rotation,worst_orth,worst_det,worst_subopt,failures,count");
   if (!csv.ok()) {
     std::fprintf(stderr, "cannot write %s\n", path.c_str());
     return 1;
   }
-  std::printf("# %s\n", bench::machine_description().c_str());
+  std::printf("# %s%s\n", bench::machine_description().c_str(), tag.empty() ? "" : ("; -march=" + tag).c_str());
   Bench b{csv, count, repeats};
-  std::ofstream dump(args.out + "/procrustes_inputs.bin", std::ios::binary);
-  if (dump) b.dump = &dump;
-  for (int c = 0; c < deform::detail::kRotationInputCount; ++c) {
+  std::ofstream dump;  // the peer's inputs: written by the native build only
+  if (tag.empty()) dump.open(args.out + "/procrustes_inputs.bin", std::ios::binary);
+  if (dump.is_open() && dump) b.dump = &dump;
+  for (int c = 0; c < deform_test::kRotationInputCount; ++c) {
     const auto cls = static_cast<RotationInput>(c);
     b.run_class<double, 3>(cls);
     b.run_class<float, 3>(cls);

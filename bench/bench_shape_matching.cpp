@@ -11,9 +11,9 @@
 #include "bench_common.hpp"
 #include "deform/clusters.hpp"
 #include "deform/procrustes.hpp"
-#include "deform/shape_matching.hpp"
+#include "deform/shape_matching_implicit.hpp"
 
-using SM = deform::ShapeMatching<double, 3>;
+using SM = deform::ShapeMatchingImplicit<double, 3>;
 using deform::ShapeMatchingIntegrator;
 using deform::ShapeMatchingOptions;
 using Clusters = std::vector<std::vector<int>>;

@@ -19,7 +19,7 @@
 #include <deform/arap.hpp>
 #include <deform/clusters.hpp>
 #include <deform/mesh/generators.hpp>
-#include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 
 #include <Eigen/Geometry>
 #include <sys/resource.h>
@@ -127,7 +127,7 @@ bool soak_shape_matching(bool implicit, int side, int steps, bench::Csv& csv, be
   o.friction = 0.5;
   o.damping = 0.5;
   o.threads = 1;  // steps of a few ms: OpenMP's fork/join dominates, and on a loaded machine it stalls
-  deform::ShapeMatching<double, 3> sim;
+  deform::ShapeMatchingImplicit<double, 3> sim;
   sim.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), h, 1, o);
   if (!sim.info().ok()) {
     std::fprintf(stderr, "[soak] shape matching compute failed: %s\n", sim.info().to_string().c_str());

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the benchmarks in Release, runs every bench binary, then every peer
-# script (PyPI libigl, when installed), then regenerates every chart.
+# script (PyPI libigl, when installed), then regenerates every chart and the
+# before-and-after renders (bench/render_deformations.py).
 # Usage: bench/run_all.sh [--quick|--full] [--out DIR]   (default DIR: docs/results)
 # Sizes: --quick is a smoke run (minutes); the default finishes in under 15
 # minutes on 2 cores; --full goes up to 1M vertices.
@@ -51,4 +52,6 @@ for py in bench/plot_*.py; do
   echo "[chart] $(basename "$py")" >&2
   "$plot_python" "$py" --out "$out"
 done
+echo "[render] render_deformations.py" >&2
+"$plot_python" bench/render_deformations.py --bin "$build/apps" --out "$out"
 echo "[bench] done in $(( $(date +%s) - start )) s; results and charts in $out" >&2

@@ -12,7 +12,7 @@
 #include "deform/clusters.hpp"
 #include "deform/io/obj.hpp"
 #include "deform/mesh/generators.hpp"
-#include "deform/shape_matching.hpp"
+#include "deform/shape_matching_implicit.hpp"
 
 // Triangles that belong to exactly one tet, oriented outwards.
 static Eigen::MatrixXi boundary_faces(const Eigen::MatrixXi& T) {
@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
   opt.ground = true;
   opt.friction = 0.6;
   opt.damping = 0.5;
-  deform::ShapeMatching<double, 3> sim;
+  deform::ShapeMatchingImplicit<double, 3> sim;
   sim.compute(V, Eigen::VectorXd::Ones(V.rows()), clusters, opt);
   if (!sim.info().ok()) return std::fprintf(stderr, "%s\n", sim.info().to_string().c_str()), 1;
   // a little spin so that it lands on an edge

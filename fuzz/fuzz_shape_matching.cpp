@@ -2,7 +2,7 @@
 // dt, integrator, mode). Invariants: nothing crashes, hangs or throws; a failed
 // compute or step leaves the previous state (positions, velocities) bit-for-bit
 // unchanged; a successful step leaves finite positions.
-#include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 
 #include <cstdint>
 #include <vector>
@@ -12,7 +12,7 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FuzzInput in(data, size);
-  deform::ShapeMatching<double, 3> sim;
+  deform::ShapeMatchingImplicit<double, 3> sim;
   {
     // A good state first: a unit tetrahedron in one cluster.
     Eigen::MatrixXd X(4, 3);

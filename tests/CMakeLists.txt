@@ -6,7 +6,8 @@ add_library(deform_catch_main STATIC catch_main.cpp)
 # -Wmaybe-uninitialized false positive inside libstdc++; not our code.
 set_source_files_properties(catch_main.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 target_link_libraries(deform_catch_main PUBLIC Catch2::Catch2 deform_dev)
-target_include_directories(deform_catch_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# tests/support: test inputs shared with the benches (not installed)
+target_include_directories(deform_catch_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 # Where the real-world meshes live (../shared/meshes beside the checkout).
 # Tests that need them skip with a message when the folder is absent.
@@ -28,6 +29,16 @@ foreach(src IN LISTS DEFORM_TEST_SOURCES)
   catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests
     PROPERTIES SKIP_RETURN_CODE 4)
 endforeach()
+
+# Explicit shape matching compiles and links with deform::deform alone, even
+# with cholmod.h on the include path (no layout or symbol depends on it).
+if(CHOLMOD_FOUND)
+  add_executable(link_explicit_shape_matching link/explicit_shape_matching.cpp)
+  target_link_libraries(link_explicit_shape_matching PRIVATE deform)
+  target_include_directories(link_explicit_shape_matching PRIVATE ${CHOLMOD_INCLUDE_DIR})
+  target_compile_options(link_explicit_shape_matching PRIVATE -Wall -Wextra)
+  add_test(NAME link_explicit_shape_matching COMMAND link_explicit_shape_matching)
+endif()
 
 # find_package(deform) from an installed tree, used by a tiny consumer project.
 add_test(NAME install_consumer

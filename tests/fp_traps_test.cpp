@@ -8,7 +8,7 @@
 #include <deform/clusters.hpp>
 #include <deform/mesh/generators.hpp>
 #include <deform/procrustes.hpp>
-#include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 
 #include <cfenv>
 #include <random>
@@ -115,7 +115,7 @@ TEST_CASE("shape matching raises no floating-point exception when a body drops")
     opt.integrator = integrator;
     opt.ground = true;
     opt.stiffness = integrator == deform::ShapeMatchingIntegrator::Explicit ? 0.5 : 1e4;
-    deform::ShapeMatching<double, 3> body;
+    deform::ShapeMatchingImplicit<double, 3> body;
     body.compute(V, Eigen::VectorXd::Ones(V.rows()), clusters, opt);
     REQUIRE(body.info().ok());
     for (int s = 0; s < 60; ++s) REQUIRE(body.step(1.0 / 60).status.ok());

@@ -31,7 +31,7 @@ void check_class(RotationInput c) {
     for (std::size_t i = 0; i < M.size(); ++i) CHECK(R[i].allFinite());
   }
   // warm start from the optimum turned by ~0.05 rad, and from a random rotation
-  deform::detail::RotationInputGenerator<Scalar, 3> gen(7);
+  deform_test::RotationInputGenerator<Scalar, 3> gen(7);
   Mats<Scalar, 3> Rw(M.size()), Rr(M.size()), Rb(M.size());
   std::vector<float> q(4 * M.size());  // the same starts as single-precision quaternions (ARAP's warm state)
   for (std::size_t i = 0; i < M.size(); ++i) {
@@ -58,7 +58,7 @@ void check_class(RotationInput c) {
   for (RotationMethod method : kApprox) {
     for (const Mat& m : M) {
       const Mat R = deform::closest_rotation<Scalar, 3>(m, method);
-      const auto e = deform::detail::rotation_error<Scalar, 3>(m, R);
+      const auto e = deform_test::rotation_error<Scalar, 3>(m, R);
       INFO(deform::to_string(method));
       CHECK(e.orth <= bar<Scalar>());
       CHECK(e.det <= bar<Scalar>());
@@ -188,7 +188,7 @@ TEST_CASE("closest rotation: Mueller warm start converges near the optimum", "[p
 TEST_CASE("closest rotation: the warm start is certified from 0.05 rad on Gaussian input", "[procrustes]") {
   // the Kato-Temple certificate must not send common warm input to the cold path
   const auto M = inputs<double, 3>(RotationInput::Gaussian, 500);
-  deform::detail::RotationInputGenerator<double, 3> gen(11);
+  deform_test::RotationInputGenerator<double, 3> gen(11);
   int cold = 0;
   for (const auto& m : M) {
     const Eigen::Matrix3d R0 = deform::closest_rotation<double, 3>(m, RotationMethod::JacobiSvd);
@@ -217,7 +217,7 @@ TEST_CASE("closest rotation: warm start rejects a non-orthonormal R_prev", "[pro
 TEST_CASE("closest rotation: warm start certificate survives det < 0 with s2 - s3 ~ 1e-10", "[procrustes]") {
   // regression: det B0 at rounding level passed a too-small Sylvester margin
   // (the bench's near_equal input 3951 came back 1e-8 suboptimal)
-  deform::detail::RotationInputGenerator<double, 3> gen(2024 + static_cast<unsigned>(RotationInput::NearEqual));
+  deform_test::RotationInputGenerator<double, 3> gen(2024 + static_cast<unsigned>(RotationInput::NearEqual));
   const auto M = gen.make(RotationInput::NearEqual, 4096);
   Mats<double, 3> R(M.size());
   for (std::size_t i = 0; i < M.size(); ++i) {
@@ -242,7 +242,7 @@ TEMPLATE_TEST_CASE("closest rotation: flat one-ring covariances (rank 2, s1 ~ s2
   // by up to 7e-5 on such cells of the ARAP bench's grid (bench/peer_igl_arap.py).
   using MatL = Eigen::Matrix<long double, 3, 3>;
   using VecL = Eigen::Matrix<long double, 3, 1>;
-  deform::detail::RotationInputGenerator<TestType, 3> gen(77);
+  deform_test::RotationInputGenerator<TestType, 3> gen(77);
   Mats<TestType, 3> M;
   std::vector<MatL> optimum;
   for (int k = 0; k < 400; ++k) {

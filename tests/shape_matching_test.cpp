@@ -6,9 +6,9 @@
 
 #include "deform/clusters.hpp"
 #include "deform/mesh/generators.hpp"
-#include "deform/shape_matching.hpp"
+#include "deform/shape_matching_implicit.hpp"
 
-using SM = deform::ShapeMatching<double, 3>;
+using SM = deform::ShapeMatchingImplicit<double, 3>;
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 using deform::ShapeMatchingOptions;
@@ -371,7 +371,7 @@ TEST_CASE("cluster builders", "[shape_matching]") {
 }
 
 TEST_CASE("2D float instantiation steps", "[shape_matching]") {
-  deform::ShapeMatching<float, 2> s;
+  deform::ShapeMatchingImplicit<float, 2> s;
   const Eigen::MatrixXf X = deform::lattice_points<2>(Eigen::Vector2i(4, 4), 0.1).cast<float>();
   std::vector<std::vector<int>> cl;
   REQUIRE(deform::lattice_clusters(X, 0.1, 1, cl).ok());
@@ -442,7 +442,7 @@ namespace {
 // energy at the end; every integrator and summation path.
 template <class Scalar>
 void check_rest_far_away(double offset, double drift_tol, double energy_tol) {
-  using Sim = deform::ShapeMatching<Scalar, 3>;
+  using Sim = deform::ShapeMatchingImplicit<Scalar, 3>;
   const double h = 0.125;
   const Eigen::MatrixXd X = (box_points(6, 5, 4, h).array() + offset).matrix();
   const int n = static_cast<int>(X.rows());

@@ -24,6 +24,7 @@
 #include <utility>
 #include <vector>
 
+#include "deform/cholmod_mode.hpp"
 #include "deform/detail/arap_anderson.hpp"
 #include "deform/detail/arap_followers.hpp"
 #include "deform/detail/arap_lbfgs.hpp"

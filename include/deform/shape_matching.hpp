@@ -3,8 +3,9 @@
 // Projective Dynamics with shape-matching constraints (Bouaziz et al. 2014),
 // optionally Chebyshev-accelerated (Wang 2015).
 //
-// The implicit integrator needs CHOLMOD (link deform::cholmod); without it
-// the header still compiles and Implicit reports an error status.
+// The implicit integrator lives in deform/shape_matching_implicit.hpp
+// (ShapeMatchingImplicit, link deform::cholmod); this header never sees
+// CHOLMOD, so every translation unit sees one layout of ShapeMatching.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,12 +26,6 @@
 #include "deform/procrustes.hpp"
 #include "deform/status.hpp"
 
-#if defined(__has_include)
-#if __has_include(<cholmod.h>)
-#define DEFORM_SHAPE_MATCHING_HAS_CHOLMOD 1
-#include "deform/detail/cholmod.hpp"
-#endif
-#endif
 
 namespace deform {
 
@@ -122,6 +117,10 @@ struct StepResult {
 /// double positions; Dim 2 or 3. compute() returns *this, info() its Status.
 template <class Scalar, int Dim>
 class ShapeMatching {
+  /// @cond INTERNAL
+  template <class, int>
+  friend class ShapeMatchingImplicit;  // the implicit integrator works on this state
+  /// @endcond
   static_assert(Dim == 2 || Dim == 3, "ShapeMatching: Dim must be 2 or 3");
   static constexpr int QD = detail::quadratic_terms<Dim>();
 
@@ -136,6 +135,16 @@ class ShapeMatching {
 
   /// Empty; info() is NotInitialized until compute() succeeds.
   ShapeMatching() = default;
+  /// Virtual: ShapeMatchingImplicit derives from this class.
+  virtual ~ShapeMatching() = default;
+  /// Copies the whole simulation state.
+  ShapeMatching(const ShapeMatching&) = default;
+  /// Moves the whole simulation state.
+  ShapeMatching(ShapeMatching&&) = default;
+  /// Copies the whole simulation state.
+  ShapeMatching& operator=(const ShapeMatching&) = default;
+  /// Moves the whole simulation state.
+  ShapeMatching& operator=(ShapeMatching&&) = default;
 
   /// rest_positions: #P by Dim; masses: #P (> 0, finite); clusters: particle
   /// indices, overlapping allowed. Each particle's mass is split equally among
@@ -293,31 +302,6 @@ class ShapeMatching {
   /// True when sleeping skipped particle i (false out of range).
   bool is_asleep(int i) const noexcept { return i >= 0 && i < n_ && asleep_[i]; }
 
-  /// Factors the implicit system for dt now (otherwise the first step does).
-  Status prefactor(double dt) noexcept {
-    return detail::guarded([&] {
-      if (!initialized_) return Status::not_initialized("ShapeMatching: prefactor before compute");
-      if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("prefactor: dt must be positive and finite");
-      return ensure_factor(dt);
-    });
-  }
-  /// Numeric factorizations done so far (test hook: steps reuse the factor).
-  int factorizations() const noexcept {
-#ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
-    return llt_.factorizations();
-#else
-    return 0;
-#endif
-  }
-
-  /// Nonzeros of the implicit factor L (0 before the first factorization).
-  double factor_nonzeros() const noexcept {
-#ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
-    return llt_.factor_nonzeros();
-#else
-    return 0;
-#endif
-  }
 
   /// Current rotation of cluster c (from the last fit).
   const Mat& rotation(int c) const { return R_[static_cast<size_t>(c)]; }
@@ -361,7 +345,7 @@ class ShapeMatching {
     return Status::invalid_input("particle index " + std::to_string(i) + " is out of range (or not computed)");
   }
 
-  static Status validate_options(const ShapeMatchingOptions& o, int n_clusters) {
+  Status validate_options(const ShapeMatchingOptions& o, int n_clusters) const {
     auto check_k = [&](double k, const std::string& what) -> Status {
       if (!std::isfinite(k) || k < 0) return Status::invalid_input(what + " must be finite and >= 0");
       if (o.integrator == ShapeMatchingIntegrator::Explicit && k > 1)
@@ -401,10 +385,7 @@ class ShapeMatching {
     if (o.plasticity && !(o.plastic_yield >= 0 && o.plastic_creep >= 0 && o.plastic_max >= 0))
       return Status::invalid_input("plastic_yield, plastic_creep and plastic_max must be >= 0");
     if (o.sleep_steps < 1 || !(o.sleep_velocity >= 0)) return Status::invalid_input("sleep_steps must be >= 1, sleep_velocity >= 0");
-#ifndef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
-    if (o.integrator == ShapeMatchingIntegrator::Implicit)
-      return Status::invalid_input("the implicit integrator needs CHOLMOD (link deform::cholmod)");
-#endif
+    if (o.integrator == ShapeMatchingIntegrator::Implicit && !implicit_available()) return implicit_unavailable();
     return Status::Ok();
   }
 
@@ -588,8 +569,8 @@ class ShapeMatching {
   }
 
   void swap_state(ShapeMatching& t) {
-    // Everything except the CHOLMOD object is plain data: move-assign it, and
-    // swap the factor (the new one is empty, re-built on first implicit step).
+    // Takes t's simulation state; the dirty flags make a derived implicit
+    // integrator re-assemble and re-factor before its next step.
     const Status keep = info_;
     n_ = t.n_;
     opt_ = std::move(t.opt_);
@@ -951,225 +932,15 @@ class ShapeMatching {
     return Status::Ok();
   }
 
-#ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
-  /// System matrix A = M / dt^2 + sum_c k_c (W_c - w_c w_c^T / W_c), the
-  /// Hessian of the incremental potential with each cluster's centroid
-  /// eliminated (Bouaziz et al. 2014, Eq. 10 with shape-matching
-  /// constraints). K_ (full, both triangles) holds the cluster part; the
-  /// pattern is built once, values are refreshed when k changes.
-  void assemble_stiffness() {
-    std::vector<std::vector<int>> cols(static_cast<size_t>(n_));
-    // pattern: union of the clusters holding each particle
-    std::vector<int> mark(static_cast<size_t>(n_), -1);
-    std::vector<int> outer(static_cast<size_t>(n_) + 1, 0);
-    std::vector<int> inner;
-    for (int i = 0; i < n_; ++i) {
-      std::vector<int>& rows = cols[i];
-      rows.push_back(i);
-      mark[i] = i;
-      for (int s = pinc_offset_[i]; s < pinc_offset_[i + 1]; ++s) {
-        const int c = inc_cluster_[pinc_[s]];
-        for (int j = offset_[c]; j < offset_[c + 1]; ++j)
-          if (mark[member_[j]] != i) mark[member_[j]] = i, rows.push_back(member_[j]);
-      }
-      std::sort(rows.begin(), rows.end());
-    }
-    for (int i = 0; i < n_; ++i) outer[i + 1] = outer[i] + static_cast<int>(cols[i].size());
-    K_ = Eigen::SparseMatrix<double, Eigen::ColMajor, int>(n_, n_);
-    K_.resizeNonZeros(outer[n_]);
-    std::copy(outer.begin(), outer.end(), K_.outerIndexPtr());
-    for (int i = 0; i < n_; ++i) {
-      std::copy(cols[i].begin(), cols[i].end(), K_.innerIndexPtr() + outer[i]);
-      std::vector<int>().swap(cols[i]);
-    }
-    std::fill(K_.valuePtr(), K_.valuePtr() + outer[n_], 0.0);
-    // values: column i gets k_c (w_i delta_ij - w_i w_j / W_c) from its clusters
-    std::vector<double> val(static_cast<size_t>(n_), 0.0);
-    // W_c summed in double like the entries, so that each row sums to 0 (a
-    // float W_c left rows that turned absolute positions into forces).
-    std::vector<double> W(static_cast<size_t>(num_clusters()), 0.0);
-    for (int c = 0; c < num_clusters(); ++c)
-      for (int j = offset_[c]; j < offset_[c + 1]; ++j) W[c] += double(w_[member_[j]]);
-    for (int i = 0; i < n_; ++i) {
-      for (int s = pinc_offset_[i]; s < pinc_offset_[i + 1]; ++s) {
-        const int c = inc_cluster_[pinc_[s]];
-        const double k = cluster_k(c), wi = double(w_[i]), Wc = W[c];
-        val[i] += k * wi;
-        for (int j = offset_[c]; j < offset_[c + 1]; ++j) val[member_[j]] -= k * wi * double(w_[member_[j]]) / Wc;
-      }
-      for (int p = outer[i]; p < outer[i + 1]; ++p) {
-        K_.valuePtr()[p] = val[K_.innerIndexPtr()[p]];
-        val[K_.innerIndexPtr()[p]] = 0.0;
-      }
-    }
-    diag_pos_.resize(n_);
-    for (int i = 0; i < n_; ++i)
-      diag_pos_[i] = static_cast<int>(std::lower_bound(K_.innerIndexPtr() + outer[i], K_.innerIndexPtr() + outer[i + 1], i) -
-                                      K_.innerIndexPtr());
-    // lower triangle pattern for CHOLMOD
-    std::vector<int> lo_outer(static_cast<size_t>(n_) + 1, 0);
-    for (int i = 0; i < n_; ++i) lo_outer[i + 1] = lo_outer[i] + (outer[i + 1] - diag_pos_[i]);
-    A_ = Eigen::SparseMatrix<double, Eigen::ColMajor, int>(n_, n_);
-    A_.resizeNonZeros(lo_outer[n_]);
-    std::copy(lo_outer.begin(), lo_outer.end(), A_.outerIndexPtr());
-    for (int i = 0; i < n_; ++i)
-      std::copy(K_.innerIndexPtr() + diag_pos_[i], K_.innerIndexPtr() + outer[i + 1], A_.innerIndexPtr() + lo_outer[i]);
-    matrix_dirty_ = false;
-    analyzed_ = false;
+  /// The implicit step; ShapeMatchingImplicit overrides it (compute() rejects
+  /// the Implicit integrator on a class that does not).
+  virtual Status step_implicit(double, StepResult&) { return implicit_unavailable(); }
+  virtual bool implicit_available() const noexcept { return false; }
+  static Status implicit_unavailable() {
+    return Status::invalid_input(
+        "the implicit integrator needs deform::ShapeMatchingImplicit (deform/shape_matching_implicit.hpp, "
+        "link deform::cholmod)");
   }
-
-  Status ensure_factor(double dt) {
-    if (matrix_dirty_) assemble_stiffness(), factor_dirty_ = true;
-    if (!factor_dirty_ && dt == factor_dt_ && llt_.ready()) return Status::Ok();
-    const double inv_h2 = 1.0 / (dt * dt);
-    for (int i = 0; i < n_; ++i) {
-      const int* rows = K_.innerIndexPtr();
-      const double* kv = K_.valuePtr();
-      const int lo = A_.outerIndexPtr()[i];
-      for (int p = diag_pos_[i], q = lo; p < K_.outerIndexPtr()[i + 1]; ++p, ++q) {
-        const int r = rows[p];
-        double a = kv[p] + (r == i ? inv_h2 * double(mass_[i]) : 0.0);
-        if (pinned_[i] || pinned_[r]) a = r == i ? 1.0 : 0.0;  // eliminated
-        A_.valuePtr()[q] = a;
-      }
-    }
-    if (!analyzed_) {
-      Status s = llt_.analyze(A_);
-      if (!s.ok()) return s;
-      analyzed_ = true;
-    }
-    Status s = llt_.factorize(A_);
-    if (!s.ok()) {
-      factor_dirty_ = true;
-      return s;
-    }
-    factor_dt_ = dt;
-    factor_dirty_ = false;
-    B_.resize(n_, Dim);
-    X_.resize(n_, Dim);
-    npinned_ = 0;
-    for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0;
-    return Status::Ok();
-  }
-
-  /// Minimises 1/(2 dt^2) |x - x~|_M^2 + sum_c k_c/2 sum_i w_i |(x_i - xcm_c) -
-  /// R_c q_i|^2 by local (rotations) / global (one prefactored solve) steps
-  /// (Bouaziz et al. 2014, Sec. 4); contact is a projection after each solve.
-  Status step_implicit(double dt, StepResult& r) {
-    Status s = ensure_factor(dt);
-    if (!s.ok()) return s;
-    const Scalar h = static_cast<Scalar>(dt);
-    const Scalar keep = static_cast<Scalar>(std::max(0.0, 1.0 - opt_.damping * dt));
-    const double inv_h2 = 1.0 / (dt * dt);
-    const bool quad = opt_.mode == ShapeMatchingMode::Quadratic;
-    detail::parallel_for(n_, threads_, [&](int i) {
-      xp_.row(i) = pinned_[i] ? pin_target_[i].transpose()
-                              : Vec((x_.row(i) + h * (keep * v_.row(i))).transpose() + (h * h) * gravity_).transpose();
-    });
-    xn_ = xp_;  // the iterate starts at the prediction (no allocation: same size)
-    // The global step solves for positions less a point of the body: its
-    // residual grows with |x|, and the rows of K sum to 0, so only the mass
-    // and pin terms see the shift (a body at rest 1e7 away drifted 1e-6).
-    Eigen::Matrix<double, Dim, 1> z = Eigen::Matrix<double, Dim, 1>::Zero();
-    if (n_ > 0) z = x_.row(0).transpose().template cast<double>();
-    const bool cheb = opt_.acceleration == ShapeMatchingAcceleration::Chebyshev;
-    if (cheb) {
-      if (yprev_.rows() != n_) yprev_.resize(n_, Dim);
-      yprev_ = xn_;
-    }
-    const double rho2 = opt_.chebyshev_rho * opt_.chebyshev_rho;
-    double omega = 1.0;
-    const double tol = opt_.tolerance * double(scale_);
-    double change = 0;
-    int it = 0;
-    bool converged = false;
-    while (it < opt_.max_iterations) {
-      ++it;
-      fit_clusters(xn_, num_clusters(), dt);  // local step
-      // global: A x = M x~ / dt^2 + sum_c k_c w_i G_c q_i
-      if (lattice_.enabled() && !quad) {
-        const Scalar* S = lattice_goal_sums(false, true, false);
-        detail::parallel_for(n_, threads_, [&](int i) {
-          if (pinned_[i]) {
-            for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
-            return;
-          }
-          const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * (Dim * Dim + Dim);
-          const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
-          const Vec b = w_[i] * (SG * x0c_.row(i).transpose() + Eigen::Map<const Vec>(p + Dim * Dim));
-          for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
-        });
-      } else
-      detail::parallel_for(n_, threads_, [&](int i) {
-        if (pinned_[i]) {
-          for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
-          return;
-        }
-        Vec b = Vec::Zero();
-        for (int t = pinc_offset_[i]; t < pinc_offset_[i + 1]; ++t) {
-          const int j = pinc_[t], c = inc_cluster_[j];
-          b += Scalar(cluster_k(c)) * (quad ? Vec(GQ_[c] * qq_[j]) : Vec(G_[c] * q_[j]));
-        }
-        b *= w_[i];
-        for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
-      });
-      if (npinned_ > 0) {
-        for (int j = 0; j < n_; ++j) {
-          if (!pinned_[j]) continue;
-          for (int p = K_.outerIndexPtr()[j]; p < K_.outerIndexPtr()[j + 1]; ++p) {
-            const int i = K_.innerIndexPtr()[p];
-            if (pinned_[i]) continue;
-            for (int d = 0; d < Dim; ++d) B_(i, d) -= K_.valuePtr()[p] * (double(pin_target_[j](d)) - z(d));
-          }
-        }
-      }
-      s = llt_.solve(B_.data(), X_.data(), Dim);
-      if (!s.ok()) return s;
-      if (cheb && it > opt_.chebyshev_delay) {
-        omega = it == opt_.chebyshev_delay + 1 ? 2.0 / (2.0 - rho2) : 4.0 / (4.0 - rho2 * omega);
-      }
-      change = 0;
-      for (int i = 0; i < n_; ++i) {
-        Vec xi;
-        for (int d = 0; d < Dim; ++d) xi(d) = static_cast<Scalar>(X_(i, d) + z(d));
-        if (cheb && omega != 1.0 && !pinned_[i]) {
-          const Vec prev = yprev_.row(i).transpose();
-          yprev_.row(i) = xn_.row(i);
-          xi = Scalar(omega) * (xi - prev) + prev;
-        } else if (cheb) {
-          yprev_.row(i) = xn_.row(i);
-        }
-        const Vec old = xn_.row(i).transpose();
-        xn_.row(i) = xi.transpose();
-        if (!pinned_[i]) project_contacts(i, x_, xn_);
-        change = std::max(change, double((xn_.row(i).transpose() - old).cwiseAbs().maxCoeff()));
-      }
-      if (!std::isfinite(change)) return Status::numerical_issue("implicit step produced a non-finite position; state kept");
-      if (change <= tol) {
-        converged = true;
-        break;
-      }
-    }
-    // std::max above drops NaN, so the committed state is checked as a whole.
-    const int bad = first_non_finite(Scalar(1) / h);
-    if (bad >= 0)
-      return Status::numerical_issue("implicit step produced a non-finite position or velocity (particle " +
-                                     std::to_string(bad) + "); state kept");
-    for (int i = 0; i < n_; ++i) {
-      if (pinned_[i]) v_.row(i).setZero();
-      else v_.row(i) = (xn_.row(i) - x_.row(i)) / h;
-      x_.row(i) = xn_.row(i);
-    }
-    r.iterations = it;
-    r.converged = converged;
-    r.residual = change / double(scale_);
-    r.awake_particles = n_;
-    return Status::Ok();
-  }
-#else
-  Status ensure_factor(double) { return Status::invalid_input("the implicit integrator needs CHOLMOD"); }
-  Status step_implicit(double, StepResult&) { return ensure_factor(0); }
-#endif
 
   // ---------------------------------------------------------------- state
   Status info_ = Status::not_initialized("ShapeMatching: compute() not called");
@@ -1205,15 +976,10 @@ class ShapeMatching {
   PointMatrix x0c_;         // lattice path: x0 - mean(x0)
   std::vector<Vec> c0c_;    // lattice path: c0 - mean(x0)
   Vec x0_mean_ = Vec::Zero();
-  bool matrix_dirty_ = true, factor_dirty_ = true, analyzed_ = false;
+  // Set when k or the pins change: the implicit system is re-assembled /
+  // re-factored before its next step.
+  bool matrix_dirty_ = true, factor_dirty_ = true;
   double factor_dt_ = -1;
-  int npinned_ = 0;
-#ifdef DEFORM_SHAPE_MATCHING_HAS_CHOLMOD
-  Eigen::SparseMatrix<double, Eigen::ColMajor, int> K_, A_;
-  std::vector<int> diag_pos_;
-  Eigen::MatrixXd B_, X_;
-  detail::CholmodLLT llt_;
-#endif
 };
 
 }  // namespace deform

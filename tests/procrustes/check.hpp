@@ -2,7 +2,7 @@
 #pragma once
 
 #include <catch2/catch.hpp>
-#include <deform/detail/rotation_inputs.hpp>
+#include <deform_test/rotation_inputs.hpp>
 #include <deform/procrustes.hpp>
 
 #include <type_traits>
@@ -11,7 +11,7 @@
 namespace procrustes_test {
 
 using deform::RotationMethod;
-using deform::detail::RotationInput;
+using deform_test::RotationInput;
 
 /// 1e-13 in double, 1e-5 in float (the accuracy bar).
 template <class Scalar>
@@ -24,7 +24,7 @@ using Mats = std::vector<Eigen::Matrix<Scalar, Dim, Dim>, Eigen::aligned_allocat
 
 template <class Scalar, int Dim>
 Mats<Scalar, Dim> inputs(RotationInput c, int count = 300) {
-  deform::detail::RotationInputGenerator<Scalar, Dim> gen(1000 + static_cast<unsigned>(c));
+  deform_test::RotationInputGenerator<Scalar, Dim> gen(1000 + static_cast<unsigned>(c));
   return gen.make(c, count);
 }
 
@@ -35,7 +35,7 @@ void check_bar(const Mats<Scalar, Dim>& M, const Mats<Scalar, Dim>& R, const cha
                long double tol = bar<Scalar>()) {
   long double orth = 0, det = 0, sub = 0;
   for (std::size_t i = 0; i < M.size(); ++i) {
-    const auto e = deform::detail::rotation_error<Scalar, Dim>(M[i], R[i]);
+    const auto e = deform_test::rotation_error<Scalar, Dim>(M[i], R[i]);
     orth = std::fmax(orth, e.orth);
     det = std::fmax(det, e.det);
     sub = std::fmax(sub, e.subopt);

@@ -20,7 +20,7 @@ struct Problem {
 // n points, B = s R A + t + noise.
 template <class Scalar, int Dim>
 Problem<Scalar, Dim> make_problem(int n, double noise, double scale, unsigned seed) {
-  deform::detail::RotationInputGenerator<Scalar, Dim> gen(seed);
+  deform_test::RotationInputGenerator<Scalar, Dim> gen(seed);
   Problem<Scalar, Dim> p;
   p.R = gen.rot().template cast<Scalar>();
   for (int d = 0; d < Dim; ++d) p.t(d) = Scalar(3 * gen.normal());
@@ -83,7 +83,7 @@ template <class Scalar, int Dim>
 void invariant_under_motion() {
   auto p = make_problem<Scalar, Dim>(30, 0.1, 1, 8);
   const auto fit = deform::fit_rigid(p.A, p.B);
-  deform::detail::RotationInputGenerator<Scalar, Dim> gen(9);
+  deform_test::RotationInputGenerator<Scalar, Dim> gen(9);
   const Eigen::Matrix<Scalar, Dim, Dim> Q1 = gen.rot().template cast<Scalar>(), Q2 = gen.rot().template cast<Scalar>();
   const Eigen::Matrix<Scalar, 1, Dim> t1 = Eigen::Matrix<Scalar, 1, Dim>::Constant(Scalar(2));
   const Eigen::Matrix<Scalar, 1, Dim> t2 = Eigen::Matrix<Scalar, 1, Dim>::Constant(Scalar(-1));
@@ -125,7 +125,7 @@ void degenerate_input() {
   const auto fit = deform::fit_rigid(A, B);
   REQUIRE(fit.status.ok());
   CHECK(fit.degenerate);
-  const auto e = deform::detail::rotation_error<Scalar, Dim>(Eigen::Matrix<Scalar, Dim, Dim>::Identity(), fit.R);
+  const auto e = deform_test::rotation_error<Scalar, Dim>(Eigen::Matrix<Scalar, Dim, Dim>::Identity(), fit.R);
   CHECK(e.orth <= bar<Scalar>());
   CHECK(e.det <= bar<Scalar>());
   // a single point, and all-zero-but-one weights: degenerate, still valid

@@ -2,7 +2,7 @@
 // to leave NaN positions behind an Ok status.
 #include <catch2/catch.hpp>
 
-#include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 
 TEST_CASE("step rejects a dt whose square under- or overflows and keeps the state") {
   Eigen::MatrixXd X(4, 3);
@@ -11,7 +11,7 @@ TEST_CASE("step rejects a dt whose square under- or overflows and keeps the stat
     deform::ShapeMatchingOptions opt;
     opt.integrator = integrator;
     opt.ground = true;
-    deform::ShapeMatching<double, 3> sim;
+    deform::ShapeMatchingImplicit<double, 3> sim;
     sim.compute(X, Eigen::VectorXd::Ones(4), {{0, 1, 2, 3}, {0, 0, 1}}, opt);
     REQUIRE(sim.info().ok());
     REQUIRE(sim.step(0.01).status.ok());

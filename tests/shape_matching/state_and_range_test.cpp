@@ -5,7 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <deform/clusters.hpp>
-#include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 
 #include <Eigen/Geometry>
 
@@ -26,7 +26,7 @@ deform::ShapeMatchingOptions no_gravity() {
 const std::vector<std::vector<int>> kWholeBox{{0, 1, 2, 3, 4, 5, 6, 7}};
 
 // A step that fails: one particle so fast that its new position overflows.
-void failing_step(deform::ShapeMatching<double, 3>& sim) {
+void failing_step(deform::ShapeMatchingImplicit<double, 3>& sim) {
   Eigen::MatrixXd v = Eigen::MatrixXd::Zero(8, 3);
   v(0, 0) = 1e300;
   REQUIRE(sim.set_velocities(v).ok());
@@ -45,7 +45,7 @@ TEST_CASE("a failed step keeps the plastic rest state and the rotations") {
     Eigen::MatrixXd stretched = unit_box();
     stretched.col(0) *= 1.5;
     stretched = stretched * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix().transpose();
-    deform::ShapeMatching<double, 3> sim, twin;
+    deform::ShapeMatchingImplicit<double, 3> sim, twin;
     for (auto* s : {&sim, &twin}) {
       s->compute(unit_box(), Eigen::VectorXd::Ones(8), kWholeBox, o);
       REQUIRE(s->info().ok());
@@ -68,7 +68,7 @@ TEST_CASE("a failed step keeps the plastic rest state and the rotations") {
 }
 
 TEST_CASE("float shape matching rejects input that is finite only in double") {
-  deform::ShapeMatching<float, 3> sim;
+  deform::ShapeMatchingImplicit<float, 3> sim;
   Eigen::MatrixXd X = unit_box();
   X(3, 0) = 1e39;
   sim.compute(X, Eigen::VectorXd::Ones(8), kWholeBox, no_gravity());
@@ -113,7 +113,7 @@ TEST_CASE("float compute_lattice snaps particles to the cells its clusters used"
   const double xs[3] = {0.0, 1.5 - 1e-9, 3.0};
   for (int j = 0, k = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) X.row(k++) << xs[i], j, 0;
-  deform::ShapeMatching<float, 3> sim;
+  deform::ShapeMatchingImplicit<float, 3> sim;
   sim.compute_lattice(X, Eigen::VectorXd::Ones(9), 1.0, 1, no_gravity());
   REQUIRE(sim.info().ok());
   REQUIRE(sim.uses_fast_summation());

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "deform/detail/cotangent_laplacian.hpp"
-#include "deform/procrustes.hpp"
+#include "deform/detail/rotation_simd.hpp"
 
 namespace deform::detail {
 
@@ -256,7 +256,9 @@ struct WarmRotations {
     if constexpr (Dim == 3) {
       closest_rotations_warm3_quat<Scalar>(M, q.data() + 4 * first, out, count);
     } else {
-      for (std::size_t k = 0; k < count; ++k) out[k] = R[first + k] = closest_rotation_warm<Scalar, Dim>(M[k], R[first + k]);
+      // 2D: the closed form is exact, so there is nothing to warm-start
+      for (std::size_t k = 0; k < count; ++k)
+        out[k] = R[first + k] = rotation_closed2(M[k].template cast<double>()).template cast<Scalar>();
     }
   }
 };

@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "deform/cholmod_mode.hpp"
 #include "deform/detail/parallel.hpp"
 #include "deform/status.hpp"
 
@@ -34,25 +35,6 @@ void openblas_set_num_threads(int) __attribute__((weak));
 }
 
 namespace deform {
-
-/// Which CHOLMOD factorization to use. Supernodal runs dense BLAS kernels on
-/// supernodes and wins on large 3D-like patterns when BLAS is optimized
-/// (OpenBLAS); simplicial has less overhead on small or 2D-like patterns.
-enum class CholmodMode {
-  Auto,        ///< CHOLMOD's own choice from the analysis (flop count per nonzero)
-  Simplicial,  ///< up-looking LDL^T
-  Supernodal   ///< supernodal LL^T (BLAS-3)
-};
-
-/// Fill-reducing ordering of the CHOLMOD analysis. Less fill means faster
-/// factorizations and solves; nested dissection gives the least fill on
-/// mesh Laplacians but its analysis costs several times AMD's.
-enum class CholmodOrdering {
-  Auto,  ///< CHOLMOD's default: AMD, and METIS as well when AMD's fill is poor
-  Amd,   ///< approximate minimum degree: fastest analysis
-  Metis  ///< METIS nested dissection: least fill on large mesh Laplacians; slower analysis
-};
-
 namespace detail {
 
 /// While alive, OpenBLAS runs BLAS on the calling thread, and its thread

@@ -1,6 +1,6 @@
 // Input classes and long-double error metrics for the closest-rotation
-// kernels: shared by tests/procrustes_test.cpp and bench/bench_procrustes.cpp
-// so both measure exactly the same inputs. Not part of the public API.
+// kernels: shared by the tests (tests/procrustes) and bench/bench_procrustes.cpp
+// so both measure exactly the same inputs. A test and bench helper: not installed.
 #pragma once
 
 #include <Eigen/Core>
@@ -12,7 +12,7 @@
 #include <type_traits>
 #include <vector>
 
-namespace deform::detail {
+namespace deform_test {
 
 /// The input classes of the accuracy bar (fixed seeds).
 enum class RotationInput {
@@ -228,4 +228,4 @@ RotationError rotation_error(const Eigen::Matrix<Scalar, Dim, Dim>& M_in, const 
   return e;
 }
 
-}  // namespace deform::detail
+}  // namespace deform_test

@@ -1,0 +1,313 @@
+// The implicit shape-matching integrator: Projective Dynamics with
+// shape-matching constraints (Bouaziz et al. 2014), optionally
+// Chebyshev-accelerated (Wang 2015). It factors its system with CHOLMOD, so
+// a program that uses it links deform::cholmod; ShapeMatching itself (the
+// explicit integrator, deform/shape_matching.hpp) never sees CHOLMOD.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "deform/detail/cholmod.hpp"
+#include "deform/detail/guard.hpp"
+#include "deform/detail/parallel.hpp"
+#include "deform/shape_matching.hpp"
+#include "deform/status.hpp"
+
+namespace deform {
+
+/// ShapeMatching with both integrators: ShapeMatchingIntegrator::Implicit is
+/// accepted by compute() and set_options(), and steps minimise the
+/// incremental potential by local/global iterations over one prefactored
+/// sparse system. Explicit steps behave exactly as in ShapeMatching.
+template <class Scalar, int Dim>
+class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
+  using Base = ShapeMatching<Scalar, Dim>;
+
+ public:
+  using typename Base::Mat;
+  using typename Base::PointMatrix;
+  using typename Base::Vec;
+  using Base::num_clusters;
+
+  /// Factors the implicit system for dt now (otherwise the first step does).
+  Status prefactor(double dt) noexcept {
+    return detail::guarded([&] {
+      if (!this->initialized_) return Status::not_initialized("ShapeMatching: prefactor before compute");
+      if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("prefactor: dt must be positive and finite");
+      return ensure_factor(dt);
+    });
+  }
+  /// Numeric factorizations done so far (steps reuse the factor until k, the
+  /// pins or dt change).
+  int factorizations() const noexcept { return llt_.factorizations(); }
+  /// Nonzeros of the implicit factor L (0 before the first factorization).
+  double factor_nonzeros() const noexcept { return llt_.factorizations() > 0 ? llt_.factor_nonzeros() : 0.0; }
+
+ private:
+  using Base::cluster_k;
+  using Base::factor_dirty_;
+  using Base::factor_dt_;
+  using Base::first_non_finite;
+  using Base::fit_clusters;
+  using Base::G_;
+  using Base::GQ_;
+  using Base::gravity_;
+  using Base::inc_cluster_;
+  using Base::lattice_;
+  using Base::lattice_goal_sums;
+  using Base::mass_;
+  using Base::matrix_dirty_;
+  using Base::member_;
+  using Base::n_;
+  using Base::offset_;
+  using Base::opt_;
+  using Base::pin_target_;
+  using Base::pinc_;
+  using Base::pinc_offset_;
+  using Base::pinned_;
+  using Base::project_contacts;
+  using Base::q_;
+  using Base::qq_;
+  using Base::scale_;
+  using Base::threads_;
+  using Base::v_;
+  using Base::w_;
+  using Base::x0c_;
+  using Base::x_;
+  using Base::xn_;
+  using Base::xp_;
+  using Base::yprev_;
+
+  bool implicit_available() const noexcept override { return true; }
+
+  /// System matrix A = M / dt^2 + sum_c k_c (W_c - w_c w_c^T / W_c), the
+  /// Hessian of the incremental potential with each cluster's centroid
+  /// eliminated (Bouaziz et al. 2014, Eq. 10 with shape-matching
+  /// constraints). K_ (full, both triangles) holds the cluster part; the
+  /// pattern is built once, values are refreshed when k changes.
+  void assemble_stiffness() {
+    std::vector<std::vector<int>> cols(static_cast<size_t>(n_));
+    // pattern: union of the clusters holding each particle
+    std::vector<int> mark(static_cast<size_t>(n_), -1);
+    std::vector<int> outer(static_cast<size_t>(n_) + 1, 0);
+    std::vector<int> inner;
+    for (int i = 0; i < n_; ++i) {
+      std::vector<int>& rows = cols[i];
+      rows.push_back(i);
+      mark[i] = i;
+      for (int s = pinc_offset_[i]; s < pinc_offset_[i + 1]; ++s) {
+        const int c = inc_cluster_[pinc_[s]];
+        for (int j = offset_[c]; j < offset_[c + 1]; ++j)
+          if (mark[member_[j]] != i) mark[member_[j]] = i, rows.push_back(member_[j]);
+      }
+      std::sort(rows.begin(), rows.end());
+    }
+    for (int i = 0; i < n_; ++i) outer[i + 1] = outer[i] + static_cast<int>(cols[i].size());
+    K_ = Eigen::SparseMatrix<double, Eigen::ColMajor, int>(n_, n_);
+    K_.resizeNonZeros(outer[n_]);
+    std::copy(outer.begin(), outer.end(), K_.outerIndexPtr());
+    for (int i = 0; i < n_; ++i) {
+      std::copy(cols[i].begin(), cols[i].end(), K_.innerIndexPtr() + outer[i]);
+      std::vector<int>().swap(cols[i]);
+    }
+    std::fill(K_.valuePtr(), K_.valuePtr() + outer[n_], 0.0);
+    // values: column i gets k_c (w_i delta_ij - w_i w_j / W_c) from its clusters
+    std::vector<double> val(static_cast<size_t>(n_), 0.0);
+    // W_c summed in double like the entries, so that each row sums to 0 (a
+    // float W_c left rows that turned absolute positions into forces).
+    std::vector<double> W(static_cast<size_t>(num_clusters()), 0.0);
+    for (int c = 0; c < num_clusters(); ++c)
+      for (int j = offset_[c]; j < offset_[c + 1]; ++j) W[c] += double(w_[member_[j]]);
+    for (int i = 0; i < n_; ++i) {
+      for (int s = pinc_offset_[i]; s < pinc_offset_[i + 1]; ++s) {
+        const int c = inc_cluster_[pinc_[s]];
+        const double k = cluster_k(c), wi = double(w_[i]), Wc = W[c];
+        val[i] += k * wi;
+        for (int j = offset_[c]; j < offset_[c + 1]; ++j) val[member_[j]] -= k * wi * double(w_[member_[j]]) / Wc;
+      }
+      for (int p = outer[i]; p < outer[i + 1]; ++p) {
+        K_.valuePtr()[p] = val[K_.innerIndexPtr()[p]];
+        val[K_.innerIndexPtr()[p]] = 0.0;
+      }
+    }
+    diag_pos_.resize(n_);
+    for (int i = 0; i < n_; ++i)
+      diag_pos_[i] = static_cast<int>(std::lower_bound(K_.innerIndexPtr() + outer[i], K_.innerIndexPtr() + outer[i + 1], i) -
+                                      K_.innerIndexPtr());
+    // lower triangle pattern for CHOLMOD
+    std::vector<int> lo_outer(static_cast<size_t>(n_) + 1, 0);
+    for (int i = 0; i < n_; ++i) lo_outer[i + 1] = lo_outer[i] + (outer[i + 1] - diag_pos_[i]);
+    A_ = Eigen::SparseMatrix<double, Eigen::ColMajor, int>(n_, n_);
+    A_.resizeNonZeros(lo_outer[n_]);
+    std::copy(lo_outer.begin(), lo_outer.end(), A_.outerIndexPtr());
+    for (int i = 0; i < n_; ++i)
+      std::copy(K_.innerIndexPtr() + diag_pos_[i], K_.innerIndexPtr() + outer[i + 1], A_.innerIndexPtr() + lo_outer[i]);
+    matrix_dirty_ = false;
+    analyzed_ = false;
+  }
+
+  Status ensure_factor(double dt) {
+    if (matrix_dirty_) assemble_stiffness(), factor_dirty_ = true;
+    if (!factor_dirty_ && dt == factor_dt_ && llt_.ready()) return Status::Ok();
+    const double inv_h2 = 1.0 / (dt * dt);
+    for (int i = 0; i < n_; ++i) {
+      const int* rows = K_.innerIndexPtr();
+      const double* kv = K_.valuePtr();
+      const int lo = A_.outerIndexPtr()[i];
+      for (int p = diag_pos_[i], q = lo; p < K_.outerIndexPtr()[i + 1]; ++p, ++q) {
+        const int r = rows[p];
+        double a = kv[p] + (r == i ? inv_h2 * double(mass_[i]) : 0.0);
+        if (pinned_[i] || pinned_[r]) a = r == i ? 1.0 : 0.0;  // eliminated
+        A_.valuePtr()[q] = a;
+      }
+    }
+    if (!analyzed_) {
+      Status s = llt_.analyze(A_);
+      if (!s.ok()) return s;
+      analyzed_ = true;
+    }
+    Status s = llt_.factorize(A_);
+    if (!s.ok()) {
+      factor_dirty_ = true;
+      return s;
+    }
+    factor_dt_ = dt;
+    factor_dirty_ = false;
+    B_.resize(n_, Dim);
+    X_.resize(n_, Dim);
+    npinned_ = 0;
+    for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0;
+    return Status::Ok();
+  }
+
+  /// Minimises 1/(2 dt^2) |x - x~|_M^2 + sum_c k_c/2 sum_i w_i |(x_i - xcm_c) -
+  /// R_c q_i|^2 by local (rotations) / global (one prefactored solve) steps
+  /// (Bouaziz et al. 2014, Sec. 4); contact is a projection after each solve.
+  Status step_implicit(double dt, StepResult& r) override {
+    Status s = ensure_factor(dt);
+    if (!s.ok()) return s;
+    const Scalar h = static_cast<Scalar>(dt);
+    const Scalar keep = static_cast<Scalar>(std::max(0.0, 1.0 - opt_.damping * dt));
+    const double inv_h2 = 1.0 / (dt * dt);
+    const bool quad = opt_.mode == ShapeMatchingMode::Quadratic;
+    detail::parallel_for(n_, threads_, [&](int i) {
+      xp_.row(i) = pinned_[i] ? pin_target_[i].transpose()
+                              : Vec((x_.row(i) + h * (keep * v_.row(i))).transpose() + (h * h) * gravity_).transpose();
+    });
+    xn_ = xp_;  // the iterate starts at the prediction (no allocation: same size)
+    // The global step solves for positions less a point of the body: its
+    // residual grows with |x|, and the rows of K sum to 0, so only the mass
+    // and pin terms see the shift (a body at rest 1e7 away drifted 1e-6).
+    Eigen::Matrix<double, Dim, 1> z = Eigen::Matrix<double, Dim, 1>::Zero();
+    if (n_ > 0) z = x_.row(0).transpose().template cast<double>();
+    const bool cheb = opt_.acceleration == ShapeMatchingAcceleration::Chebyshev;
+    if (cheb) {
+      if (yprev_.rows() != n_) yprev_.resize(n_, Dim);
+      yprev_ = xn_;
+    }
+    const double rho2 = opt_.chebyshev_rho * opt_.chebyshev_rho;
+    double omega = 1.0;
+    const double tol = opt_.tolerance * double(scale_);
+    double change = 0;
+    int it = 0;
+    bool converged = false;
+    while (it < opt_.max_iterations) {
+      ++it;
+      fit_clusters(xn_, num_clusters(), dt);  // local step
+      // global: A x = M x~ / dt^2 + sum_c k_c w_i G_c q_i
+      if (lattice_.enabled() && !quad) {
+        const Scalar* S = lattice_goal_sums(false, true, false);
+        detail::parallel_for(n_, threads_, [&](int i) {
+          if (pinned_[i]) {
+            for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
+            return;
+          }
+          const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(i)) * (Dim * Dim + Dim);
+          const Mat SG = Eigen::Map<const Eigen::Matrix<Scalar, Dim, Dim, Eigen::RowMajor>>(p);
+          const Vec b = w_[i] * (SG * x0c_.row(i).transpose() + Eigen::Map<const Vec>(p + Dim * Dim));
+          for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
+        });
+      } else
+      detail::parallel_for(n_, threads_, [&](int i) {
+        if (pinned_[i]) {
+          for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);
+          return;
+        }
+        Vec b = Vec::Zero();
+        for (int t = pinc_offset_[i]; t < pinc_offset_[i + 1]; ++t) {
+          const int j = pinc_[t], c = inc_cluster_[j];
+          b += Scalar(cluster_k(c)) * (quad ? Vec(GQ_[c] * qq_[j]) : Vec(G_[c] * q_[j]));
+        }
+        b *= w_[i];
+        for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
+      });
+      if (npinned_ > 0) {
+        for (int j = 0; j < n_; ++j) {
+          if (!pinned_[j]) continue;
+          for (int p = K_.outerIndexPtr()[j]; p < K_.outerIndexPtr()[j + 1]; ++p) {
+            const int i = K_.innerIndexPtr()[p];
+            if (pinned_[i]) continue;
+            for (int d = 0; d < Dim; ++d) B_(i, d) -= K_.valuePtr()[p] * (double(pin_target_[j](d)) - z(d));
+          }
+        }
+      }
+      s = llt_.solve(B_.data(), X_.data(), Dim);
+      if (!s.ok()) return s;
+      if (cheb && it > opt_.chebyshev_delay) {
+        omega = it == opt_.chebyshev_delay + 1 ? 2.0 / (2.0 - rho2) : 4.0 / (4.0 - rho2 * omega);
+      }
+      change = 0;
+      for (int i = 0; i < n_; ++i) {
+        Vec xi;
+        for (int d = 0; d < Dim; ++d) xi(d) = static_cast<Scalar>(X_(i, d) + z(d));
+        if (cheb && omega != 1.0 && !pinned_[i]) {
+          const Vec prev = yprev_.row(i).transpose();
+          yprev_.row(i) = xn_.row(i);
+          xi = Scalar(omega) * (xi - prev) + prev;
+        } else if (cheb) {
+          yprev_.row(i) = xn_.row(i);
+        }
+        const Vec old = xn_.row(i).transpose();
+        xn_.row(i) = xi.transpose();
+        if (!pinned_[i]) project_contacts(i, x_, xn_);
+        change = std::max(change, double((xn_.row(i).transpose() - old).cwiseAbs().maxCoeff()));
+      }
+      if (!std::isfinite(change)) return Status::numerical_issue("implicit step produced a non-finite position; state kept");
+      if (change <= tol) {
+        converged = true;
+        break;
+      }
+    }
+    // std::max above drops NaN, so the committed state is checked as a whole.
+    const int bad = first_non_finite(Scalar(1) / h);
+    if (bad >= 0)
+      return Status::numerical_issue("implicit step produced a non-finite position or velocity (particle " +
+                                     std::to_string(bad) + "); state kept");
+    for (int i = 0; i < n_; ++i) {
+      if (pinned_[i]) v_.row(i).setZero();
+      else v_.row(i) = (xn_.row(i) - x_.row(i)) / h;
+      x_.row(i) = xn_.row(i);
+    }
+    r.iterations = it;
+    r.converged = converged;
+    r.residual = change / double(scale_);
+    r.awake_particles = n_;
+    return Status::Ok();
+  }
+
+  // Cluster part of the system (full, both triangles), its diagonal
+  // positions, and the lower triangle CHOLMOD factors (values refreshed per dt).
+  Eigen::SparseMatrix<double, Eigen::ColMajor, int> K_, A_;
+  std::vector<int> diag_pos_;
+  Eigen::MatrixXd B_, X_;  // right-hand sides and solutions, #P by Dim
+  detail::CholmodLLT llt_;
+  bool analyzed_ = false;  // A_'s pattern has been analysed by llt_
+  int npinned_ = 0;
+};
+
+}  // namespace deform
