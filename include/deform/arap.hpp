@@ -77,7 +77,7 @@ enum class ArapInitialRotations {
   FromTargets,  ///< fitted to U with the handles already moved to their targets (as libigl)
   FromGuess     ///< fitted to U as passed in, its handle rows included (rest pose: identity, i.e. a
                 ///< Laplacian edit first; last frame: its rotations). Lower energy early on the bent
-                ///< tube, but it can settle in a worse local minimum (the bench's grid): measure.
+                ///< tube, but it can settle in a worse local minimum; see docs/arap.md.
 };
 
 /// Fixed-point acceleration of the local-global iteration.
@@ -212,22 +212,19 @@ class ArapSolver {
   /// On success info() is Ok; its message lists what was skipped, if anything.
   template <class DerivedV, class DerivedF>
   ArapSolver& compute(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
-                      const std::vector<int>& handles, const ArapOptions& options = {}) {
-    if (const Status bad = validate(options); !bad.ok()) {
-      info_ = bad;
-      return *this;
-    }
-    if (ready_ && same_problem(V, F, options)) {  // only the handles or solve-time options differ
-      info_ = detail::guarded([&] { return change_handles(handles, &options); });
-      return *this;
-    }
-    Model trial;
-    const Status s = detail::guarded([&] { return build(V, F, handles, options, trial); });
-    if (s.ok()) {
-      std::swap(model_, trial);
-      ready_ = true;
-    }
-    info_ = s;
+                      const std::vector<int>& handles, const ArapOptions& options = {}) noexcept {
+    info_ = detail::guarded([&] {
+      if (Status bad = validate(options); !bad.ok()) return bad;
+      if (ready_ && same_problem(V, F, options))  // only the handles or solve-time options differ
+        return change_handles(handles, &options);
+      Model trial;
+      Status s = build(V, F, handles, options, trial);
+      if (s.ok()) {
+        std::swap(model_, trial);
+        ready_ = true;
+      }
+      return s;
+    });
     return *this;
   }
 
@@ -241,17 +238,16 @@ class ArapSolver {
   /// loses its last anchor) or touches many rows at once. compute() with
   /// the same V, F and options takes this path by itself. On failure nothing
   /// changes and info() says why.
-  ArapSolver& update_handles(const std::vector<int>& handles) {
-    if (!ready_) {
-      info_ = Status::not_initialized("ARAP: update_handles() before a successful compute()");
-      return *this;
-    }
-    info_ = detail::guarded([&] { return change_handles(handles, nullptr); });
+  ArapSolver& update_handles(const std::vector<int>& handles) noexcept {
+    info_ = detail::guarded([&] {
+      if (!ready_) return Status::not_initialized("ARAP: update_handles() before a successful compute()");
+      return change_handles(handles, nullptr);
+    });
     return *this;
   }
 
   /// Status of the last compute() or update_handles().
-  const Status& info() const { return info_; }
+  const Status& info() const noexcept { return info_; }
 
   /// handle_positions: #handles by Dim targets (in the order of `handles`).
   /// U: #V by Dim; the initial guess on entry (rows of free vertices), the
@@ -260,21 +256,21 @@ class ArapSolver {
   /// unreferenced vertices or of a component kept in place are not touched.
   /// On failure U is untouched. Reuses the factorization.
   template <class DerivedP, class DerivedU>
-  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>& U) {
+  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>& U) noexcept {
     ArapResult result;
     result.status = detail::guarded([&] { return run(handle_positions, U, result); });
     return result;
   }
   /// Overload for temporaries such as Eigen::Map or a block.
   template <class DerivedP, class DerivedU>
-  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>&& U) {
+  ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>&& U) noexcept {
     return solve(handle_positions, U);
   }
 
   /// Energy of U (#V by Dim) with optimal rotations, over the cells of the
   /// problem. NaN if the solver is not ready or U has the wrong shape.
   template <class DerivedU>
-  double energy(const Eigen::MatrixBase<DerivedU>& U) const {
+  double energy(const Eigen::MatrixBase<DerivedU>& U) const noexcept {
     double e = std::numeric_limits<double>::quiet_NaN();
     if (!ready_ || U.rows() != model_.n_input || U.cols() != Dim) return e;
     detail::guarded([&] {  // out of memory: NaN
@@ -293,41 +289,43 @@ class ArapSolver {
   }
 
   /// Numeric factorizations done by the current factor (a test hook).
-  int factorizations() const { return model_.llt.factorizations(); }
+  int factorizations() const noexcept { return model_.llt.factorizations(); }
   /// Factor rows added or deleted by handle changes since the last full
   /// factorization (a test and bench hook).
-  int row_updates() const { return model_.llt.row_modifications(); }
+  int row_updates() const noexcept { return model_.llt.row_modifications(); }
   /// Unknowns of the global step (free vertices) and rotation cells.
-  int free_vertices() const { return model_.n_free; }
+  int free_vertices() const noexcept { return model_.n_free; }
   /// Rotation cells of the local step (one rotation each).
-  int cells() const { return model_.op.n_cells; }
+  int cells() const noexcept { return model_.op.n_cells; }
   /// Size of the factored system (free + fixed vertices of the problem).
-  int system_size() const { return model_.op.n; }
+  int system_size() const noexcept { return model_.op.n; }
   /// Degenerate simplices skipped by the last successful compute().
-  int degenerate_simplices() const { return model_.degenerate; }
+  int degenerate_simplices() const noexcept { return model_.degenerate; }
   /// Vertices in no row of F (not unknowns; solve() leaves their rows of U).
-  int unreferenced_vertices() const { return model_.unreferenced; }
+  int unreferenced_vertices() const noexcept { return model_.unreferenced; }
   /// Components without a handle that follow the solved geometry (FollowNearest).
-  int following_components() const { return model_.followers.count() - model_.followers.kept(); }
+  int following_components() const noexcept { return model_.followers.count() - model_.followers.kept(); }
   /// Components without a handle left where U has them (KeepInPlace, or
   /// FollowNearest with collinear nearest vertices).
-  int kept_components() const { return model_.kept_in_place; }
+  int kept_components() const noexcept { return model_.kept_in_place; }
   /// True when CHOLMOD chose (or was set to) a supernodal factor.
-  bool is_supernodal() const { return model_.llt.is_supernodal(); }
+  bool is_supernodal() const noexcept { return model_.llt.is_supernodal(); }
   /// True when the factor was split in two halves that two threads factor
   /// and solve at once (ArapOptions::parallel; see CholmodLLT::analyze).
   /// A handle change that frees a vertex fixed at compute() can couple the
   /// halves; the factor then stays exact and solves on one thread.
-  bool split_factor() const { return model_.llt.is_split(); }
+  bool split_factor() const noexcept { return model_.llt.is_split(); }
   /// Nonzeros in the factor L (fill) of the last successful compute().
-  double factor_nonzeros() const { return model_.llt.factor_nonzeros(); }
+  double factor_nonzeros() const noexcept { return model_.llt.factor_nonzeros(); }
   /// Reciprocal condition estimate of the factored system (CHOLMOD's, from the diagonal).
-  double rcond() { return model_.llt.rcond(); }
+  double rcond() noexcept { return model_.llt.rcond(); }
   /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
   /// on the last right-hand side, the floor of an iteration's cost.
-  Status repeat_global_step() {
-    if (!ready_ || model_.op.n == 0) return Status::not_initialized("ARAP: nothing to solve");
-    return detail::guarded([&] { return global_step(); });
+  Status repeat_global_step() noexcept {
+    return detail::guarded([&] {
+      if (!ready_ || model_.op.n == 0) return Status::not_initialized("ARAP: nothing to solve");
+      return global_step();
+    });
   }
 
  private:
@@ -1052,8 +1050,8 @@ class ArapSolver {
   double lbfgs_iteration(double E, ArapResult& res) {
     Model& m = model_;
     constexpr double c1 = 1e-4;    // sufficient decrease (Nocedal & Wright's usual value)
-    constexpr int kHalvings = 3;   // the bench's 100k and 1M grids need them: with one, 28-40% of
-                                   // the searches ended on the plain step and lost the pairs
+    constexpr int kHalvings = 3;   // large meshes need more than one halving: a search that ends
+                                   // on the plain step loses the L-BFGS pairs
     double slope = m.lbfgs.direction(m.x.data(), m.g.data());
     if (slope < 0) {
       for (int halvings = 0;; ++halvings, slope *= 0.5) {

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "deform/clusters.hpp"
@@ -564,40 +565,18 @@ class ShapeMatching {
     t.initialized_ = true;
     t.matrix_dirty_ = true;
     t.factor_dirty_ = true;
-    swap_state(t);
+    take_state(std::move(t));
     return Status::Ok();
   }
 
-  void swap_state(ShapeMatching& t) {
-    // Takes t's simulation state; the dirty flags make a derived implicit
-    // integrator re-assemble and re-factor before its next step.
+  /// Takes t's whole simulation state (t was built aside by compute_impl, so
+  /// its lattice sums are empty and its dirty flags set: a derived implicit
+  /// integrator re-assembles and re-factors before its next step). Assigning
+  /// the whole object means a new member can never be left behind; only the
+  /// status stays, compute() sets it.
+  void take_state(ShapeMatching&& t) {
     const Status keep = info_;
-    n_ = t.n_;
-    opt_ = std::move(t.opt_);
-    threads_ = t.threads_;
-    x0_.swap(t.x0_), x_.swap(t.x_), v_.swap(t.v_), xp_.swap(t.xp_), xn_.swap(t.xn_);
-    mass_.swap(t.mass_), w_.swap(t.w_), inv_count_.swap(t.inv_count_);
-    offset_.swap(t.offset_), member_.swap(t.member_), pinc_offset_.swap(t.pinc_offset_), pinc_.swap(t.pinc_);
-    inc_cluster_.swap(t.inc_cluster_);
-    W_.swap(t.W_), c0_.swap(t.c0_), q_.swap(t.q_), qq_.swap(t.qq_);
-    Aqq_inv_.swap(t.Aqq_inv_), Aqq_.swap(t.Aqq_), Aqq_quad_inv_.swap(t.Aqq_quad_inv_);
-    linear_ok_.swap(t.linear_ok_), quad_ok_.swap(t.quad_ok_);
-    R_.swap(t.R_), Sp_.swap(t.Sp_), R_saved_.swap(t.R_saved_), Sp_saved_.swap(t.Sp_saved_), Apq_.swap(t.Apq_), G_.swap(t.G_), GQ_.swap(t.GQ_), cm_.swap(t.cm_);
-    active_.swap(t.active_), Rbuf_.swap(t.Rbuf_), Abuf_.swap(t.Abuf_);
-    island_.swap(t.island_), cluster_island_.swap(t.cluster_island_);
-    island_asleep_.swap(t.island_asleep_), island_still_.swap(t.island_still_);
-    pinned_.swap(t.pinned_), pin_target_.swap(t.pin_target_);
-    asleep_.swap(t.asleep_), still_.swap(t.still_);
-    plane_n_.swap(t.plane_n_), plane_d_.swap(t.plane_d_);
-    lattice_ = detail::LatticeSums<Scalar, Dim>();
-    x0c_.resize(0, Dim);
-    c0c_.clear();
-    gravity_ = t.gravity_;
-    scale_ = t.scale_;
-    initialized_ = t.initialized_;
-    matrix_dirty_ = true;
-    factor_dirty_ = true;
-    factor_dt_ = -1;
+    ShapeMatching::operator=(std::move(t));
     info_ = keep;
   }
 
@@ -768,15 +747,24 @@ class ShapeMatching {
     return A;
   }
 
+  /// Which lattice sums a step needs. ExplicitGoals: the blended goal
+  /// positions (Mueller et al. 2005, Eq. 3), coef_c = 1 (or k_c, with the
+  /// sum of coef_c as an extra channel, when stiffness varies per cluster).
+  /// ImplicitRhs: the global step's right-hand side sum_c k_c G_c q_i (no
+  /// centroid: it is eliminated), coef_c = k_c.
+  enum class LatticeGoalSums { ExplicitGoals, ImplicitRhs };
+
   /// Region sums over the lattice of coef_c G_c (Dim x Dim), coef_c (cm_c -
-  /// z - G_c c0c_c) (or -coef_c G_c c0c_c without cm) and coef_c (when
-  /// `with_coef`): sum_c coef_c (g_ic - z) = SG x0c_i + St for every particle
-  /// at once. z is any point near the body, so that the sums stay of the
-  /// body's size wherever it sits.
-  const Scalar* lattice_goal_sums(bool with_cm, bool implicit, bool with_coef, const Vec& z = Vec::Zero()) {
+  /// z - G_c c0c_c) (ImplicitRhs: -coef_c G_c c0c_c) and, when stiffness
+  /// varies, coef_c: sum_c coef_c (g_ic - z) = SG x0c_i + St for every
+  /// particle at once. z is any point near the body, so that the sums stay of
+  /// the body's size wherever it sits.
+  const Scalar* lattice_goal_sums(LatticeGoalSums kind, const Vec& z = Vec::Zero()) {
+    const bool uniform = opt_.cluster_stiffness.empty();
+    const bool implicit = kind == LatticeGoalSums::ImplicitRhs;
+    const bool with_cm = !implicit, with_coef = !implicit && !uniform;
     const int ch = Dim * Dim + Dim + (with_coef ? 1 : 0);
     Scalar* in = lattice_.input(ch);
-    const bool uniform = opt_.cluster_stiffness.empty();
     detail::parallel_for(num_clusters(), threads_, [&](int c) {
       Scalar* p = in + static_cast<std::ptrdiff_t>(lattice_.cell(c)) * ch;
       const Scalar a = implicit || !uniform ? Scalar(cluster_k(c)) : Scalar(1);
@@ -867,7 +855,7 @@ class ShapeMatching {
     if (lattice_.enabled() && !quad && !sleeping) {
       const int ch = Dim * Dim + Dim + (uniform ? 0 : 1);
       const Vec z = y.colwise().mean().transpose();
-      const Scalar* S = lattice_goal_sums(true, false, !uniform, z);
+      const Scalar* S = lattice_goal_sums(LatticeGoalSums::ExplicitGoals, z);
       detail::parallel_for(n_, threads_, [&](int i) {
         xn_.row(i) = xp_.row(i);
         if (pinned_[i] || inv_count_[i] == Scalar(0)) return;

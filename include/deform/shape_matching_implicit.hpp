@@ -221,7 +221,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
       fit_clusters(xn_, num_clusters(), dt);  // local step
       // global: A x = M x~ / dt^2 + sum_c k_c w_i G_c q_i
       if (lattice_.enabled() && !quad) {
-        const Scalar* S = lattice_goal_sums(false, true, false);
+        const Scalar* S = lattice_goal_sums(Base::LatticeGoalSums::ImplicitRhs);
         detail::parallel_for(n_, threads_, [&](int i) {
           if (pinned_[i]) {
             for (int d = 0; d < Dim; ++d) B_(i, d) = double(pin_target_[i](d)) - z(d);

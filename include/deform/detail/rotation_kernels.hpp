@@ -20,7 +20,7 @@ namespace deform::detail {
 using Mat3d = Eigen::Matrix3d;
 using Mat2d = Eigen::Matrix2d;
 
-/// What happened on one closest-rotation call (for tests and the bench).
+/// What happened on one closest-rotation call (which path produced R).
 enum class RotationPath : std::uint8_t {
   Fast,      ///< the fast path was accepted
   Fallback,  ///< the certificate failed; the SVD reference was used
@@ -173,7 +173,8 @@ inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
 }
 
 /// QCP without the certificate/fallback (documented approximate: fails on
-/// clustered top eigenvalues of K). For the bench's comparison only.
+/// clustered top eigenvalues of K). Kept as the accuracy baseline that Fast is
+/// compared with.
 inline Mat3d rotation_qcp_unchecked(const Mat3d& M) {
   Mat3d R, Ms;
   if (special_or_scaled(M, R, Ms)) return R;

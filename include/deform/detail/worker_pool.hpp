@@ -5,7 +5,8 @@
 // every thread of the team, started or not, and libgomp spin-waits there. On
 // a machine whose cores are busy (another process, OpenBLAS's own pool
 // spinning for its first ~0.1 s after start-up), a thread that the OS has not
-// scheduled yet holds the whole region: one step took 9x one thread's time.
+// scheduled yet holds the whole region, and a step can take many times one
+// thread's time (docs/performance.md has the measurements).
 // Here a job is a list of parts that any thread may claim; the caller claims
 // parts too and waits only for parts already claimed, so a worker that wakes
 // late finds nothing left and the job costs no more than the caller doing it
