@@ -187,7 +187,7 @@ namespace detail {
 /// at most kMaxThreads (the local step's parts).
 constexpr int kArapMaxThreads = 64;
 inline int arap_thread_count(const ArapOptions& o) {
-  return o.parallel ? std::min(resolve_threads(o.threads), kArapMaxThreads) : 1;
+  return std::min(resolve_threads(o.parallel, o.threads), kArapMaxThreads);
 }
 
 }  // namespace detail

@@ -24,6 +24,7 @@
 #include "deform/detail/parallel.hpp"
 #include "deform/detail/shape_matching_kernels.hpp"
 #include "deform/detail/shape_matching_lattice.hpp"
+#include "deform/detail/union_find.hpp"
 #include "deform/procrustes.hpp"
 #include "deform/status.hpp"
 
@@ -101,7 +102,12 @@ struct ShapeMatchingOptions {
   bool sleeping = false;        ///< default false (Explicit only)
   double sleep_velocity = 1e-3;  ///< default 1e-3: speed and goal-offset/dt threshold for rest
   int sleep_steps = 30;          ///< default 30: steps at rest before a particle sleeps
-  int threads = 0;               ///< default 0: OpenMP's default; 1 = serial
+  /// Use threads; default true (as ArapOptions::parallel). Loops split only
+  /// where each part gets enough work to pay for the hand-out. false: one thread.
+  bool parallel = true;
+  /// Threads when parallel; 0 (default): OpenMP's default (OMP_NUM_THREADS,
+  /// else the cores), 1 without OpenMP.
+  int threads = 0;
 };
 
 /// Outcome of one step. On a non-Ok status the state is unchanged.
@@ -231,7 +237,7 @@ class ShapeMatching {
                              options.cluster_stiffness != opt_.cluster_stiffness ||
                              options.integrator != opt_.integrator;
       opt_ = options;
-      threads_ = detail::resolve_threads(opt_.threads);
+      threads_ = detail::resolve_threads(opt_.parallel, opt_.threads);
       if (n_ >= 2 * detail::kCostlyItems) detail::reserve_threads(threads_);
       setup_planes();
       if (k_changed) factor_dirty_ = true, matrix_dirty_ = true;
@@ -318,10 +324,7 @@ class ShapeMatching {
   double elastic_energy(double k = -1) const {
     double e = 0;
     for (int c = 0; c < num_clusters(); ++c) {
-      const Vec ref = x_.row(member_[offset_[c]]).transpose();  // as fit_clusters(): less rounding far from the origin
-      Vec cm = Vec::Zero();
-      for (int j = offset_[c]; j < offset_[c + 1]; ++j) cm += w_[member_[j]] * (x_.row(member_[j]).transpose() - ref);
-      cm = ref + cm / W_[c];
+      const Vec cm = cluster_centroid(x_, c);
       Mat A = Mat::Zero();
       for (int j = offset_[c]; j < offset_[c + 1]; ++j)
         A += w_[member_[j]] * (x_.row(member_[j]).transpose() - cm) * q_[j].transpose();
@@ -433,7 +436,7 @@ class ShapeMatching {
     ShapeMatching t;  // built aside, committed on success
     t.n_ = n;
     t.opt_ = options;
-    t.threads_ = detail::resolve_threads(options.threads);
+    t.threads_ = detail::resolve_threads(options.parallel, options.threads);
     if (n >= 2 * detail::kCostlyItems) detail::reserve_threads(t.threads_);
     t.x0_ = X0.template cast<Scalar>();
     t.x_ = t.x0_;
@@ -478,20 +481,14 @@ class ShapeMatching {
     const bool quad = options.mode == ShapeMatchingMode::Quadratic;
     if (quad) t.qq_.resize(total), t.Aqq_quad_inv_.resize(C), t.quad_ok_.assign(static_cast<size_t>(C), 0);
     for (int c = 0; c < C; ++c) {
-      // The centroid as fit_clusters() takes it, relative to the first
-      // member: at rest both give the same bits, so the goals are the rest
-      // positions wherever the body sits (an absolute sum differs by eps |x0|,
-      // and a body at rest 1e3 away drifted in float).
+      // The centroid as fit_clusters() takes it: at rest both give the same
+      // bits, so the goals are the rest positions wherever the body sits (an
+      // absolute sum differs by eps |x0|, and a body at rest 1e3 away drifted
+      // in float).
       Scalar W = 0;
-      const Vec ref = t.x0_.row(t.member_[t.offset_[c]]).transpose();
-      Vec cm = Vec::Zero();
-      for (int j = t.offset_[c]; j < t.offset_[c + 1]; ++j) {
-        const int i = t.member_[j];
-        W += t.w_[i];
-        cm += t.w_[i] * (t.x0_.row(i).transpose() - ref);
-      }
-      cm = ref + cm / W;
+      for (int j = t.offset_[c]; j < t.offset_[c + 1]; ++j) W += t.w_[t.member_[j]];
       t.W_[c] = W;
+      const Vec cm = t.cluster_centroid(t.x0_, c);
       t.c0_[c] = cm;
       Mat Aqq = Mat::Zero();
       QQMat Aqq2 = QQMat::Zero();
@@ -530,19 +527,14 @@ class ShapeMatching {
     t.active_.resize(C);
     // islands: particles connected through shared clusters sleep together
     {
-      std::vector<int> parent(static_cast<size_t>(n));
-      for (int i = 0; i < n; ++i) parent[i] = i;
-      auto find = [&](int a) {
-        while (parent[a] != a) a = parent[a] = parent[parent[a]];
-        return a;
-      };
+      detail::UnionFind sets(static_cast<size_t>(n));
       for (int c = 0; c < C; ++c)
-        for (int j = t.offset_[c] + 1; j < t.offset_[c + 1]; ++j) parent[find(t.member_[j])] = find(t.member_[t.offset_[c]]);
+        for (int j = t.offset_[c] + 1; j < t.offset_[c + 1]; ++j) sets.unite(t.member_[t.offset_[c]], t.member_[j]);
       std::vector<int> id(static_cast<size_t>(n), -1);
       t.island_.resize(n);
       int islands = 0;
       for (int i = 0; i < n; ++i) {
-        const int r = find(i);
+        const int r = sets.find(i);
         if (id[r] < 0) id[r] = islands++;
         t.island_[i] = id[r];
       }
@@ -578,6 +570,17 @@ class ShapeMatching {
     const Status keep = info_;
     ShapeMatching::operator=(std::move(t));
     info_ = keep;
+  }
+
+  /// Weighted centroid of cluster c in y (W_ set), summed relative to its
+  /// first member: small values, less rounding far from the origin.
+  /// fit_clusters() sums the same terms in the same order (fused with its
+  /// covariance pass), so both give the same bits.
+  Vec cluster_centroid(const PointMatrix& y, int c) const {
+    const Vec ref = y.row(member_[offset_[c]]).transpose();
+    Vec cm = Vec::Zero();
+    for (int j = offset_[c]; j < offset_[c + 1]; ++j) cm += w_[member_[j]] * (y.row(member_[j]).transpose() - ref);
+    return ref + cm / W_[c];
   }
 
   void setup_planes() {

@@ -8,12 +8,13 @@ namespace deform {
 
 /// What went wrong, if anything. Every fallible call reports through `Status`;
 /// the library never prints, aborts or lets an exception escape its API.
+/// Stopping an iteration early is not a failure: ArapResult::stop and
+/// StepResult::converged report it, with an Ok status.
 enum class StatusCode {
   Ok = 0,          ///< success
   InvalidInput,    ///< the caller's data violates a documented precondition
   IoError,         ///< a file could not be opened, read or written
   NumericalIssue,  ///< a factorization failed or a non-finite value appeared
-  NotConverged,    ///< an iteration cap was hit before the tolerance
   NotInitialized,  ///< a solver was used before a successful compute()
   OutOfMemory      ///< an allocation failed (std::bad_alloc was caught)
 };
@@ -25,7 +26,6 @@ inline const char* to_string(StatusCode code) noexcept {
     case StatusCode::InvalidInput: return "InvalidInput";
     case StatusCode::IoError: return "IoError";
     case StatusCode::NumericalIssue: return "NumericalIssue";
-    case StatusCode::NotConverged: return "NotConverged";
     case StatusCode::NotInitialized: return "NotInitialized";
     case StatusCode::OutOfMemory: return "OutOfMemory";
   }
@@ -49,8 +49,6 @@ class Status {
   static Status io_error(std::string m) { return {StatusCode::IoError, std::move(m)}; }
   /// NumericalIssue: a factorization failed or a value became non-finite.
   static Status numerical_issue(std::string m) { return {StatusCode::NumericalIssue, std::move(m)}; }
-  /// NotConverged: an iteration cap was hit before the tolerance.
-  static Status not_converged(std::string m) { return {StatusCode::NotConverged, std::move(m)}; }
   /// NotInitialized: used before a successful compute().
   static Status not_initialized(std::string m) { return {StatusCode::NotInitialized, std::move(m)}; }
   /// OutOfMemory: an allocation failed.

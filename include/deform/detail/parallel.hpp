@@ -23,6 +23,9 @@ inline int resolve_threads(int requested) {
   return 1;
 #endif
 }
+/// The one thread-count rule of the options structs: `parallel` false is one
+/// thread, else resolve_threads(requested).
+inline int resolve_threads(bool parallel, int requested) { return parallel ? resolve_threads(requested) : 1; }
 
 /// Items a part must hold before a loop splits: a job costs a few
 /// microseconds to hand out, so a part should take longer than that.

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "deform/detail/guard.hpp"
+#include "deform/detail/union_find.hpp"
 #include "deform/detail/unit_scale.hpp"
 #include "deform/status.hpp"
 
@@ -208,23 +209,10 @@ template <class DF>
 int connected_components(const Eigen::MatrixBase<DF>& F, Eigen::Index n_vertices, Eigen::VectorXi& component,
                          Eigen::VectorXi* face_component = nullptr) {
   const Eigen::Index n = std::max<Eigen::Index>(n_vertices, 0);
-  std::vector<int> parent(static_cast<size_t>(n));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[static_cast<size_t>(x)] != x) {
-      int& p = parent[static_cast<size_t>(x)];
-      p = parent[static_cast<size_t>(p)];  // path halving
-      x = p;
-    }
-    return x;
-  };
+  deform::detail::UnionFind sets(static_cast<size_t>(n));
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     if (!detail::row_in_range(F, f, n)) continue;
-    const int r0 = find(static_cast<int>(F(f, 0)));
-    for (Eigen::Index k = 1; k < F.cols(); ++k) {
-      const int r = find(static_cast<int>(F(f, k)));
-      if (r != r0) parent[static_cast<size_t>(r)] = r0;
-    }
+    for (Eigen::Index k = 1; k < F.cols(); ++k) sets.unite(static_cast<int>(F(f, 0)), static_cast<int>(F(f, k)));
   }
   Eigen::VectorXi root_label = Eigen::VectorXi::Constant(n, -1);
   Eigen::VectorXi comp = Eigen::VectorXi::Constant(n, -1);
@@ -232,7 +220,7 @@ int connected_components(const Eigen::MatrixBase<DF>& F, Eigen::Index n_vertices
   int count = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     if (!detail::row_in_range(F, f, n)) continue;
-    int& label = root_label[find(static_cast<int>(F(f, 0)))];
+    int& label = root_label[sets.find(static_cast<int>(F(f, 0)))];
     if (label < 0) label = count++;
     fcomp[f] = label;
     for (Eigen::Index k = 0; k < F.cols(); ++k) comp[F(f, k)] = label;
