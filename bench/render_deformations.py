@@ -72,8 +72,7 @@ def shaded_collection(verts, faces, color):
         # matplotlib's z axis is up: draw (x, z, y) so the mesh's y is up
         polys.append([(p[0], p[2], p[1]), (q[0], q[2], q[1]), (r[0], r[2], r[1])])
         colors.append((color[0] * s, color[1] * s, color[2] * s))
-    coll = Poly3DCollection(polys, facecolors=colors, edgecolors="none")
-    return coll
+    return Poly3DCollection(polys, facecolors=colors, edgecolors="none")
 
 
 def draw(ax, verts, faces, box, title, color):
@@ -100,7 +99,7 @@ def run(cmd):
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip() or done.stdout.strip()}")
-    return done.stdout
+    return done.stdout + done.stderr  # the tools report on stderr
 
 
 def render_arap(bin_dir, mesh, name, out, work):
@@ -120,8 +119,8 @@ def render_arap(bin_dir, mesh, name, out, work):
     path = os.path.join(out, f"render_arap_{name}.png")
     fig.savefig(path, dpi=90)
     plt.close(fig)
-    first = log.strip().splitlines()[0] if log.strip() else ""
-    print(f"[render] {path} ({first})", file=sys.stderr)
+    last = log.strip().splitlines()[-1] if log.strip() else ""
+    print(f"[render] {path} ({last})", file=sys.stderr)
 
 
 def render_drop(bin_dir, mesh, name, out, work):
