@@ -79,9 +79,9 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
         return "--max-seconds needs a number >= 0";
     } else if (a == "--unhandled") {
       if (!args.take(v)) return "--unhandled needs follow, keep or error";
-      if (v == "follow") cli.options.unhandled_components = deform::UnhandledComponents::FollowNearest;
-      else if (v == "keep") cli.options.unhandled_components = deform::UnhandledComponents::KeepInPlace;
-      else if (v == "error") cli.options.unhandled_components = deform::UnhandledComponents::Error;
+      if (v == "follow") cli.options.unhandled_components = deform::ArapUnhandledComponents::FollowNearest;
+      else if (v == "keep") cli.options.unhandled_components = deform::ArapUnhandledComponents::KeepInPlace;
+      else if (v == "error") cli.options.unhandled_components = deform::ArapUnhandledComponents::Error;
       else return "--unhandled: unknown mode '" + v + "' (expected follow, keep or error)";
     } else if (a == "--tolerance") {
       if (!args.take(v) || !cli::parse_real(v, 0, HUGE_VAL, cli.options.tolerance))
@@ -94,7 +94,7 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
       else if (v == "nesterov") cli.options.acceleration = deform::ArapAcceleration::Nesterov;
       else return "--acceleration: unknown method '" + v + "'";
     } else if (a == "--keep-unhandled") {
-      cli.options.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+      cli.options.unhandled_components = deform::ArapUnhandledComponents::KeepInPlace;
     } else if (a == "-o") {
       if (!args.take(cli.output)) return "-o needs a file name";
     } else {

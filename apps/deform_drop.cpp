@@ -217,7 +217,7 @@ int main(int argc, char** argv) {
     if (k > 0)
       for (int s = 0; s < cli.substeps; ++s, ++steps) {
         const auto ts = cli::Clock::now();
-        const deform::StepResult r = sim.step(dt);
+        const deform::ShapeMatchingStepResult r = sim.step(dt);
         step_seconds += cli::seconds_since(ts);
         if (!r.status.ok())
           return cli::failure(prog, "step " + std::to_string(steps) + " (frame " + std::to_string(k) + "): " + r.status.message());

@@ -199,7 +199,7 @@ void accuracy_vs_cost(const bench::Args& a) {
   e.threads = 1;
   SM se;
   init(se, b, e);
-  for (auto goals : {deform::ExplicitGoals::Current, deform::ExplicitGoals::Predicted}) {
+  for (auto goals : {deform::ShapeMatchingExplicitGoals::Current, deform::ShapeMatchingExplicitGoals::Predicted}) {
     e.explicit_goals = goals;
     se.set_options(e);
     std::vector<double> ts;
@@ -210,7 +210,7 @@ void accuracy_vs_cost(const bench::Args& a) {
       se.step(dt);
       ts.push_back(bench::seconds_since(t0));
     }
-    const char* name = goals == deform::ExplicitGoals::Current ? "explicit_current" : "explicit_predicted";
+    const char* name = goals == deform::ShapeMatchingExplicitGoals::Current ? "explicit_current" : "explicit_predicted";
     std::printf("  %-19s      : %.3f ms/step, error %.2e (alpha = %.3f)\n", name, 1e3 * bench::median(ts),
                 err(se.positions()), e.stiffness);
     csv.row(name, 1, 1e3 * bench::median(ts), err(se.positions()));
@@ -297,7 +297,7 @@ void energy_vs_dt(const bench::Args& a) {
       o.threads = 1;
       o.integrator = kind == 2 ? ShapeMatchingIntegrator::Implicit : ShapeMatchingIntegrator::Explicit;
       o.stiffness = kind == 2 ? k : alpha_for(k, dt);
-      o.explicit_goals = kind == 1 ? deform::ExplicitGoals::Predicted : deform::ExplicitGoals::Current;
+      o.explicit_goals = kind == 1 ? deform::ShapeMatchingExplicitGoals::Predicted : deform::ShapeMatchingExplicitGoals::Current;
       o.max_iterations = 200;
       o.tolerance = 1e-10;
       SM s;

@@ -146,7 +146,7 @@ bool soak_shape_matching(bool implicit, int side, int steps, bench::Csv& csv, be
         kick.row(i) = (up + w.cross(Eigen::Vector3d(sim.positions().row(i).transpose() - c))).transpose();
       if (!sim.set_velocities(kick).ok()) soak.done(t, false, "set_velocities");
     }
-    const deform::StepResult r = sim.step(dt);
+    const deform::ShapeMatchingStepResult r = sim.step(dt);
     const auto& P = sim.positions();
     const char* why = "";
     if (!r.status.ok()) why = "status";

@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
       s = deform::write_obj(dir + name, sim.positions(), F);
       if (!s.ok()) return std::fprintf(stderr, "%s\n", s.to_string().c_str()), 1;
     }
-    const deform::StepResult r = sim.step(dt);
+    const deform::ShapeMatchingStepResult r = sim.step(dt);
     if (!r.status.ok()) return std::fprintf(stderr, "step %d: %s\n", t, r.status.to_string().c_str()), 1;
   }
   std::printf("wrote %d frames to %s (%d particles, %zu clusters)\n", frame, dir.c_str(), sim.num_particles(),

@@ -86,7 +86,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                          : accel % 8 == 2 ? deform::ArapAcceleration::Lbfgs
                          : accel % 8 == 4 ? deform::ArapAcceleration::Nesterov
                                           : deform::ArapAcceleration::None;
-  if (in.byte() % 2) options.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+  if (in.byte() % 2) options.unhandled_components = deform::ArapUnhandledComponents::KeepInPlace;
 
   solver.compute(V, F, handles, options);
   if (!solver.info().ok()) {

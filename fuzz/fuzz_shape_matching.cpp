@@ -53,7 +53,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const double dt = in.byte() % 8 == 0 ? in.coordinate() : 1.0 / (10 + in.byte());
     const auto x = sim.positions();
     const auto v = sim.velocities();
-    const deform::StepResult r = sim.step(dt);
+    const deform::ShapeMatchingStepResult r = sim.step(dt);
     if (!r.status.ok()) {
       FUZZ_CHECK(!r.status.message().empty());
       FUZZ_CHECK(sim.positions() == x && sim.velocities() == v);

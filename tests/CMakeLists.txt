@@ -49,3 +49,6 @@ add_test(NAME install_consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
     -DGENERATOR=${CMAKE_GENERATOR}
     -P ${PROJECT_SOURCE_DIR}/examples/consumer/run_consumer_test.cmake)
+
+# The layout rules of include/ (header length, layering, a test per public header).
+add_test(NAME include_layout COMMAND ${CMAKE_COMMAND} -DDEFORM_ROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.cmake)

@@ -1,6 +1,6 @@
 // deform/cholmod_mode.hpp: every factorization mode and ordering of ARAP's
 // global step gives the same deformation (they change how the factor is
-// computed, not what is solved).
+// computed, not what is solved), and each reaches the factor.
 #include <catch2/catch.hpp>
 #include <deform/arap.hpp>
 #include <deform/cholmod_mode.hpp>
@@ -34,6 +34,9 @@ TEST_CASE("every CHOLMOD mode and ordering gives the same ARAP result") {
       o.displacement_tolerance = 0;
       deform::ArapSolver<double, 3> solver;
       REQUIRE(solver.compute(V, F, handles, o).info().ok());
+      // The mode reaches the factor (a split factor is simplicial at this size).
+      if (mode == deform::CholmodMode::Supernodal) CHECK(solver.is_supernodal());
+      if (mode == deform::CholmodMode::Simplicial) CHECK_FALSE(solver.is_supernodal());
       Eigen::MatrixXd U = V;
       const deform::ArapResult r = solver.solve(P, U);
       REQUIRE(r.status.ok());

@@ -1,10 +1,13 @@
 // ShapeMatchingImplicit against ShapeMatching: the base refuses the Implicit
 // integrator with a status that names the class to use and keeps its state;
 // the derived class steps explicitly bit for bit like the base, and keeps
-// its factor across steps.
+// its factor across steps until a ShapeMatchingSystem setting changes.
 #include <catch2/catch.hpp>
 
+#include <deform_test/field_count.hpp>
+
 #include <string>
+#include <tuple>
 
 #include "deform/clusters.hpp"
 #include "deform/mesh/generators.hpp"
@@ -87,4 +90,39 @@ TEST_CASE("ShapeMatchingImplicit factors once for a fixed dt and again when k or
   CHECK(sim.factorizations() == 3);
   // it fell onto the ground and rests above it
   CHECK(sim.positions().col(1).minCoeff() >= -0.2 - 1e-9);
+}
+
+// A field added to ShapeMatchingSystem but not to its fields() would leave a
+// stale factor in use after set_options().
+static_assert(deform_test::field_count<deform::ShapeMatchingSystem>() ==
+                  std::tuple_size_v<decltype(deform::ShapeMatchingSystem{}.fields())>,
+              "ShapeMatchingSystem::fields() must list every field");
+
+TEST_CASE("ShapeMatchingImplicit refactors when a system setting changes and only then", "[shape_matching_implicit]") {
+  const Body b;
+  const auto base = dropped(deform::ShapeMatchingIntegrator::Implicit);
+  deform::ShapeMatchingImplicit<double, 3> sim;
+  REQUIRE(sim.compute(b.x, b.m, b.clusters, base).info().ok());
+  REQUIRE(sim.step(0.01).status.ok());
+  REQUIRE(sim.factorizations() == 1);
+  auto per_step = base;  // none of these shapes the matrix
+  per_step.damping = 0.5;
+  per_step.max_iterations = 7;
+  per_step.tolerance = 1e-4;
+  per_step.friction = 0.3;
+  per_step.beta = 0.7;
+  REQUIRE(sim.set_options(per_step).ok());
+  REQUIRE(sim.step(0.01).status.ok());
+  CHECK(sim.factorizations() == 1);
+  auto per_cluster = per_step;
+  per_cluster.cluster_stiffness.assign(b.clusters.size(), base.stiffness);  // same k, a different field value
+  CHECK(static_cast<const deform::ShapeMatchingSystem&>(per_cluster) != static_cast<const deform::ShapeMatchingSystem&>(per_step));
+  REQUIRE(sim.set_options(per_cluster).ok());
+  REQUIRE(sim.step(0.01).status.ok());
+  CHECK(sim.factorizations() == 2);
+  auto stiffer = per_cluster;
+  stiffer.cluster_stiffness.assign(b.clusters.size(), 3e4);
+  REQUIRE(sim.set_options(stiffer).ok());
+  REQUIRE(sim.step(0.01).status.ok());
+  CHECK(sim.factorizations() == 3);
 }

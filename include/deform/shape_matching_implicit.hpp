@@ -188,7 +188,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   /// Minimises 1/(2 dt^2) |x - x~|_M^2 + sum_c k_c/2 sum_i w_i |(x_i - xcm_c) -
   /// R_c q_i|^2 by local (rotations) / global (one prefactored solve) steps
   /// (Bouaziz et al. 2014, Sec. 4); contact is a projection after each solve.
-  Status step_implicit(double dt, StepResult& r) override {
+  Status step_implicit(double dt, ShapeMatchingStepResult& r) override {
     Status s = ensure_factor(dt);
     if (!s.ok()) return s;
     const Scalar h = static_cast<Scalar>(dt);

@@ -9,7 +9,7 @@ namespace deform {
 /// What went wrong, if anything. Every fallible call reports through `Status`;
 /// the library never prints, aborts or lets an exception escape its API.
 /// Stopping an iteration early is not a failure: ArapResult::stop and
-/// StepResult::converged report it, with an Ok status.
+/// ShapeMatchingStepResult::converged report it, with an Ok status.
 enum class StatusCode {
   Ok = 0,          ///< success
   InvalidInput,    ///< the caller's data violates a documented precondition

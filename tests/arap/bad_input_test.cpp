@@ -10,7 +10,7 @@
 using deform::ArapOptions;
 using deform::ArapSolver;
 using deform::StatusCode;
-using deform::UnhandledComponents;
+using deform::ArapUnhandledComponents;
 
 namespace {
 
@@ -218,7 +218,7 @@ TEST_CASE("ARAP: a failed compute keeps the previous factorization usable") {
   const int extra = static_cast<int>(s.V.rows());
   F_extra << s.F, Eigen::RowVector3i(extra, extra, extra);
   ArapOptions strict;
-  strict.unhandled_components = UnhandledComponents::Error;
+  strict.unhandled_components = ArapUnhandledComponents::Error;
   solver.compute(V_extra, F_extra, s.h, strict);
   CHECK(mentions(solver.info(), "vertex " + std::to_string(extra) + " is referenced by no non-degenerate simplex"));
   still_usable("a vertex in degenerate simplices only, under Error");
@@ -238,11 +238,11 @@ TEST_CASE("ARAP: a component without handles is named under Error, KeepInPlace l
   F << a.F, a.F.array() + static_cast<int>(n);
   ArapSolver<double, 3> solver;
   ArapOptions o;
-  o.unhandled_components = UnhandledComponents::Error;
+  o.unhandled_components = ArapUnhandledComponents::Error;
   CHECK(solver.compute(V, F, a.h, o).info().code() == StatusCode::InvalidInput);
   CHECK(mentions(solver.info(), "component 1 of 2"));
   CHECK(mentions(solver.info(), "including vertex " + std::to_string(n)));
-  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  o.unhandled_components = ArapUnhandledComponents::KeepInPlace;
   REQUIRE(solver.compute(V, F, a.h, o).info().ok());
   CHECK(mentions(solver.info(), "kept 1 components"));
   Eigen::MatrixXd U = V;
@@ -260,7 +260,7 @@ TEST_CASE("ARAP: an unreferenced vertex is no error in any mode and keeps its ro
   V << s.V, Eigen::RowVector3d(9, 9, 9);
   const int lonely = static_cast<int>(s.V.rows());
   ArapSolver<double, 3> solver;
-  for (const auto mode : {UnhandledComponents::Error, UnhandledComponents::KeepInPlace, UnhandledComponents::FollowNearest}) {
+  for (const auto mode : {ArapUnhandledComponents::Error, ArapUnhandledComponents::KeepInPlace, ArapUnhandledComponents::FollowNearest}) {
     ArapOptions o;
     o.unhandled_components = mode;
     REQUIRE(solver.compute(V, s.F, s.h, o).info().ok());
@@ -343,11 +343,11 @@ TEST_CASE("ARAP: the teapot (4 components, seams)") {
   P << V.row(lo), V.row(hi) + Eigen::RowVector3d(0.3, 0.2, 0);
   ArapSolver<double, 3> solver;
   ArapOptions o;
-  o.unhandled_components = UnhandledComponents::Error;
+  o.unhandled_components = ArapUnhandledComponents::Error;
   CHECK(solver.compute(V, F, h, o).info().code() == StatusCode::InvalidInput);
   CHECK(mentions(solver.info(), "connected component 1 of 4"));
   CHECK(mentions(solver.info(), "has no handle"));
-  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  o.unhandled_components = ArapUnhandledComponents::KeepInPlace;
   o.max_iterations = 20;
   REQUIRE(solver.compute(V, F, h, o).info().ok());
   Eigen::MatrixXd U = V;

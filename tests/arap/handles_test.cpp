@@ -168,7 +168,7 @@ TEST_CASE("ARAP: a handle on a kept-in-place component brings it into the proble
   Eigen::MatrixXi F(2 * a.F.rows(), 3);
   F << a.F, a.F.array() + static_cast<int>(n);
   ArapOptions o;
-  o.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+  o.unhandled_components = deform::ArapUnhandledComponents::KeepInPlace;
   o.max_iterations = 10;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, a.h, o).info().ok());

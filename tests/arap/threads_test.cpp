@@ -94,7 +94,7 @@ TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-pl
   o.tolerance = 0;
   o.displacement_tolerance = 0;
   o.roi = roi;
-  o.unhandled_components = deform::UnhandledComponents::KeepInPlace;
+  o.unhandled_components = deform::ArapUnhandledComponents::KeepInPlace;
   deform::ArapSolver<double, 3> one, two;
   compute_on_one_and_two_threads(V, F, h, o, one, two);
   auto compare = [&] {

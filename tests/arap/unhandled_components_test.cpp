@@ -1,5 +1,5 @@
 // ARAP: components without a handle follow the solved geometry rigidly
-// (UnhandledComponents::FollowNearest, the default), fall back to staying in
+// (ArapUnhandledComponents::FollowNearest, the default), fall back to staying in
 // place when the vertices they follow are collinear, and combine with an ROI
 // and with handle changes.
 #include <catch2/catch.hpp>
@@ -13,7 +13,7 @@
 using deform::ArapEnergy;
 using deform::ArapOptions;
 using deform::ArapSolver;
-using deform::UnhandledComponents;
+using deform::ArapUnhandledComponents;
 
 namespace {
 
@@ -175,13 +175,13 @@ TEST_CASE("ARAP: a follower moves by the rigid fit of its nearest vertices' moti
   CHECK((U.topRows(s.n) - Ua).norm() <= 1e-12);
 
   ArapOptions o;
-  o.unhandled_components = UnhandledComponents::KeepInPlace;
+  o.unhandled_components = ArapUnhandledComponents::KeepInPlace;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
   CHECK(solver.kept_components() == 1);
   U = s.V;
   REQUIRE(solver.solve(s.P, U).status.ok());
   CHECK(U.bottomRows(s.V.rows() - s.n) == s.patch());
-  o.unhandled_components = UnhandledComponents::Error;
+  o.unhandled_components = ArapUnhandledComponents::Error;
   CHECK(!solver.compute(s.V, s.F, s.h, o).info().ok());
   CHECK(mentions(solver.info(), "has no handle"));
 }

@@ -174,13 +174,13 @@ TEST_CASE("CHOLMOD split factor: row updates, indefinite input, refused cuts") {
     REQUIRE(llt.solve(B, X).ok());
     CHECK((full(A) * X - B).norm() <= 1e-10 * B.norm());
   }
-  SECTION("set_mode(Supernodal) and METIS keep CHOLMOD's own analysis") {
+  SECTION("set_layout(Supernodal) and METIS keep CHOLMOD's own analysis") {
     const SpMat A = grid_laplacian(150, 0.01);
     CholmodLLT super, metis;
     super.set_threads(2);
-    super.set_mode(deform::CholmodMode::Supernodal);
+    super.set_layout(deform::detail::FactorLayout::Supernodal);
     metis.set_threads(2);
-    metis.set_ordering(deform::CholmodOrdering::Metis);
+    metis.set_ordering(deform::detail::FillOrdering::Metis);
     REQUIRE(super.compute(A).ok());
     REQUIRE(metis.compute(A).ok());
     CHECK_FALSE(super.is_split());

@@ -28,10 +28,10 @@ TEST_CASE("CHOLMOD solves an SPD system in every mode") {
   const int n = 200;
   const Eigen::SparseMatrix<double> A = laplacian_1d(n);
   const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 3);
-  for (auto mode : {deform::CholmodMode::Auto, deform::CholmodMode::Simplicial,
-                    deform::CholmodMode::Supernodal}) {
+  for (auto mode : {deform::detail::FactorLayout::Auto, deform::detail::FactorLayout::Simplicial,
+                    deform::detail::FactorLayout::Supernodal}) {
     deform::detail::CholmodLLT llt;
-    llt.set_mode(mode);
+    llt.set_layout(mode);
     REQUIRE(llt.compute(A).ok());
     Eigen::MatrixXd X;
     REQUIRE(llt.solve(B, X).ok());
@@ -89,7 +89,7 @@ TEST_CASE("CHOLMOD LDL^T rejects an indefinite matrix whose pivots are all nonze
   A.insert(1, 1) = 1;
   A.makeCompressed();
   deform::detail::CholmodLLT llt;
-  llt.set_mode(deform::CholmodMode::Simplicial);
+  llt.set_layout(deform::detail::FactorLayout::Simplicial);
   const deform::Status s = llt.compute(A);
   CHECK(s.code() == deform::StatusCode::NumericalIssue);
   CHECK(s.message().find("pivot 1 of 2") != std::string::npos);
@@ -100,9 +100,9 @@ TEST_CASE("CHOLMOD LDL^T rejects an indefinite matrix whose pivots are all nonze
 TEST_CASE("CHOLMOD row deletion and addition match a fresh factorization") {
   const int n = 40;
   const Eigen::SparseMatrix<double> A = laplacian_1d(n, 0.5);
-  for (auto mode : {deform::CholmodMode::Simplicial, deform::CholmodMode::Supernodal}) {
+  for (auto mode : {deform::detail::FactorLayout::Simplicial, deform::detail::FactorLayout::Supernodal}) {
     deform::detail::CholmodLLT llt;
-    llt.set_mode(mode);
+    llt.set_layout(mode);
     REQUIRE(llt.compute(A).ok());
     // Rows 5 and 17 become identity rows, then 17 comes back.
     const Eigen::MatrixXd dense = Eigen::MatrixXd(A);  // both triangles stored
@@ -146,7 +146,7 @@ TEST_CASE("CHOLMOD orderings all solve, and the choice reaches the analysis") {
   const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 3);
   double fill[3];
   int k = 0;
-  for (auto ordering : {deform::CholmodOrdering::Auto, deform::CholmodOrdering::Amd, deform::CholmodOrdering::Metis}) {
+  for (auto ordering : {deform::detail::FillOrdering::Auto, deform::detail::FillOrdering::Amd, deform::detail::FillOrdering::Metis}) {
     deform::detail::CholmodLLT llt;
     llt.set_ordering(ordering);
     REQUIRE(llt.compute(A).ok());

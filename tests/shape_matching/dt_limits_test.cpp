@@ -18,7 +18,7 @@ TEST_CASE("step rejects a dt whose square under- or overflows and keeps the stat
     const auto x = sim.positions();
     const auto v = sim.velocities();
     for (double dt : {1e-300, 1e300}) {
-      const deform::StepResult r = sim.step(dt);
+      const deform::ShapeMatchingStepResult r = sim.step(dt);
       CHECK(r.status.code() == deform::StatusCode::InvalidInput);
       CHECK(r.status.message().find("dt") != std::string::npos);
       CHECK(sim.positions() == x);

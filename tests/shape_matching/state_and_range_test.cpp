@@ -85,7 +85,7 @@ TEST_CASE("float shape matching rejects input that is finite only in double") {
   REQUIRE(sim.info().ok());
   const Eigen::MatrixXf x = sim.positions();
   for (double dt : {1e20, 1e-40}) {
-    const deform::StepResult r = sim.step(dt);
+    const deform::ShapeMatchingStepResult r = sim.step(dt);
     CHECK(r.status.code() == deform::StatusCode::InvalidInput);
     CHECK(r.status.message().find("dt") != std::string::npos);
     CHECK(sim.positions() == x);

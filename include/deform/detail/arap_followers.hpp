@@ -1,5 +1,5 @@
 // Components without a handle that follow the solved geometry rigidly
-// (UnhandledComponents::FollowNearest).
+// (ArapUnhandledComponents::FollowNearest).
 //
 // Rule: each vertex c of a follower component picks the kNeighbours vertices
 // nearest to it at rest among the followed vertices (those of components that

@@ -22,66 +22,20 @@
 #include <utility>
 #include <vector>
 
-#include "deform/cholmod_mode.hpp"
+#include "deform/detail/blas_threads.hpp"
 #include "deform/detail/parallel.hpp"
 #include "deform/status.hpp"
-
-// OpenBLAS's thread controls, when OpenBLAS is the BLAS that CHOLMOD loaded
-// (weak: null with any other BLAS).
-extern "C" {
-int openblas_get_parallel(void) __attribute__((weak));
-int openblas_get_num_threads(void) __attribute__((weak));
-void openblas_set_num_threads(int) __attribute__((weak));
-}
 
 namespace deform {
 namespace detail {
 
-/// While alive, OpenBLAS runs BLAS on the calling thread, and its thread
-/// count is restored after. The library's threads parallelize CHOLMOD's work
-/// (the split factor); BLAS's own threads would spin against them and
-/// anything else on the cores (docs/performance.md): the pthreads build's
-/// pool for about 0.1 s after each threaded call, the OpenMP build's teams
-/// at their barriers. The pthreads build is set with
-/// openblas_set_num_threads; the OpenMP build follows the calling thread's
-/// OpenMP thread count, set with omp_set_num_threads (when this translation
-/// unit has OpenMP; else it is left alone).
-class BlasThreads {
- public:
-  BlasThreads() {
-    if (!openblas_get_parallel || !openblas_get_num_threads || !openblas_set_num_threads) return;
-    const int build = openblas_get_parallel();  // 0: sequential, 1: pthreads, 2: OpenMP
-    if (build == 1) {
-      const int now = openblas_get_num_threads();
-      if (now > 1) {
-        saved_ = now;
-        openblas_set_num_threads(1);
-      }
-    }
-#ifdef _OPENMP
-    if (build == 2) {
-      const int now = omp_get_max_threads();
-      if (now > 1) {
-        saved_omp_ = now;
-        saved_ = openblas_get_num_threads();  // some versions lower their own count to follow
-        omp_set_num_threads(1);
-      }
-    }
-#endif
-  }
-  ~BlasThreads() {
-    if (saved_ > 0 && openblas_get_num_threads() != saved_) openblas_set_num_threads(saved_);
-#ifdef _OPENMP
-    if (saved_omp_ > 0) omp_set_num_threads(saved_omp_);
-#endif
-  }
-  BlasThreads(const BlasThreads&) = delete;
-  BlasThreads& operator=(const BlasThreads&) = delete;
-
- private:
-  int saved_ = 0;      // pthreads build: its count before
-  int saved_omp_ = 0;  // OpenMP build: the calling thread's OpenMP count before
-};
+/// Factor layout. Auto: with threads, the split factor (simplicial, or
+/// supernodal from kSupernodalSplitSize rows), else CHOLMOD's choice.
+/// deform::CholmodMode is the public name of the same choice.
+enum class FactorLayout { Auto, Simplicial, Supernodal };
+/// Fill-reducing ordering. Auto: CHOLMOD's default (AMD, and METIS as well
+/// when AMD's fill is poor). deform::CholmodOrdering is its public name.
+enum class FillOrdering { Auto, Amd, Metis };
 
 class CholmodLLT {
  public:
@@ -128,8 +82,8 @@ class CholmodLLT {
     std::swap(unsplit_, other.unsplit_);
   }
 
-  void set_mode(CholmodMode mode) noexcept { mode_ = mode; }
-  void set_ordering(CholmodOrdering ordering) noexcept { ordering_ = ordering; }
+  void set_layout(FactorLayout layout) noexcept { mode_ = layout; }
+  void set_ordering(FillOrdering ordering) noexcept { ordering_ = ordering; }
   /// Threads of the numeric factorization; default 1. With 2 or more, a
   /// simplicial factor of at least kMinSplitSize rows with an AMD-type
   /// ordering is split into two independent halves (see analyze()).
@@ -139,7 +93,7 @@ class CholmodLLT {
   void set_supernodal_split_size(Eigen::Index n) noexcept { supernodal_split_size_ = n; }
   /// True when the last analysis split the matrix for a two-thread factorization.
   bool is_split() const noexcept { return split_[1] > 0; }
-  CholmodMode mode() const noexcept { return mode_; }
+  FactorLayout layout() const noexcept { return mode_; }
 
   /// Symbolic analysis (fill-reducing ordering) of the pattern of A.
   /// A: n by n, symmetric; only its lower triangle is read.
@@ -159,12 +113,12 @@ class CholmodLLT {
     if (!A.isCompressed()) return Status::invalid_input("CHOLMOD: matrix is not compressed");
     free_factor();
     cholmod_sparse a = view(A);
-    if (threads_ > 1 && mode_ != CholmodMode::Supernodal && ordering_ != CholmodOrdering::Metis &&
+    if (threads_ > 1 && mode_ != FactorLayout::Supernodal && ordering_ != FillOrdering::Metis &&
         A.rows() >= kMinSplitSize) {
       std::vector<int> perm;
       int k1 = 0, k2 = 0;
       if (split_ordering(A, perm, k1, k2)) {
-        const bool super = mode_ == CholmodMode::Auto && A.rows() >= supernodal_split_size_;
+        const bool super = mode_ == FactorLayout::Auto && A.rows() >= supernodal_split_size_;
         common_.supernodal = super ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
         common_.nmethods = 1;
         common_.method[0].ordering = CHOLMOD_GIVEN;
@@ -181,11 +135,11 @@ class CholmodLLT {
         free_factor();
       }
     }
-    common_.supernodal = mode_ == CholmodMode::Simplicial    ? CHOLMOD_SIMPLICIAL
-                         : mode_ == CholmodMode::Supernodal ? CHOLMOD_SUPERNODAL
+    common_.supernodal = mode_ == FactorLayout::Simplicial    ? CHOLMOD_SIMPLICIAL
+                         : mode_ == FactorLayout::Supernodal ? CHOLMOD_SUPERNODAL
                                                              : CHOLMOD_AUTO;
-    common_.nmethods = ordering_ == CholmodOrdering::Auto ? 0 : 1;
-    common_.method[0].ordering = ordering_ == CholmodOrdering::Metis ? CHOLMOD_METIS : CHOLMOD_AMD;
+    common_.nmethods = ordering_ == FillOrdering::Auto ? 0 : 1;
+    common_.method[0].ordering = ordering_ == FillOrdering::Metis ? CHOLMOD_METIS : CHOLMOD_AMD;
     factor_ = cholmod_analyze(&a, &common_);
     if (!factor_ || common_.status < CHOLMOD_OK) {
       free_factor();
@@ -380,29 +334,7 @@ class CholmodLLT {
   /// of A, not of the permuted factor. Converts the factor to a simplicial
   /// LDL^T the first time. All or nothing: on failure the factor is as before.
   template <class Column>
-  Status modify_rows(const std::vector<int>& deleted, const std::vector<int>& added, Column&& column) {
-    if (!ready()) return Status::not_initialized("CHOLMOD: row update before a successful factorize");
-    cholmod_factor* backup = cholmod_copy_factor(factor_, &common_);
-    if (!backup) return failure("CHOLMOD: no memory to back up the factor");
-    Status s;
-    try {
-      unsplit_ = false;
-      s = apply_row_modifications(deleted, added, column);
-    } catch (...) {  // keep the backup's ownership here, whatever the callback throws
-      s = Status(StatusCode::OutOfMemory, "CHOLMOD: row update failed (exception)");
-    }
-    if (!s.ok()) {
-      cholmod_free_factor(&factor_, &common_);
-      factor_ = backup;
-      return s;
-    }
-    cholmod_free_factor(&backup, &common_);
-    row_modifications_ += static_cast<int>(deleted.size() + added.size());
-    // The factor is still exact, but its halves now share columns: solves
-    // and refactorizations take CHOLMOD's own one-thread path from here on.
-    if (unsplit_) split_[0] = split_[1] = 0;
-    return Status::Ok();
-  }
+  Status modify_rows(const std::vector<int>& deleted, const std::vector<int>& added, Column&& column);
   /// Rows added or deleted by modify_rows() so far (a test and bench hook).
   int row_modifications() const noexcept { return row_modifications_; }
 
@@ -418,240 +350,20 @@ class CholmodLLT {
   /// one thread, then back substitution on the halves at once. B, X: n by K,
   /// row-major if Interleaved, else column-major.
   template <int K, bool Interleaved>
-  void split_solve(const double* B, double* X) {
-    const int n = static_cast<int>(n_), k1 = split_[0], k2 = split_[1], ns = n - k2;
-    const std::size_t N = static_cast<std::size_t>(n);
-    const int* Lp = static_cast<const int*>(factor_->p);
-    const int* Li = static_cast<const int*>(factor_->i);
-    const int* Lnz = static_cast<const int*>(factor_->nz);
-    const double* Lx = static_cast<const double*>(factor_->x);
-    const int* perm = static_cast<const int*>(factor_->Perm);
-    double* y = split_work_.data();  // n by K, row-major, in factor order
-    double* separator_updates[2] = {y + N * K, y + (N + static_cast<std::size_t>(ns)) * K};
-    auto element = [N](int row, int c) {
-      return Interleaved ? static_cast<std::size_t>(row) * K + c : static_cast<std::size_t>(row) + c * N;
-    };
-    auto forward = [&](int j0, int j1, double* updates) {  // unit L; rows >= k2 go to `updates` if given
-      for (int j = j0; j < j1; ++j) {
-        const double* yj = y + static_cast<std::size_t>(j) * K;
-        for (int p = Lp[j] + 1, end = Lp[j] + Lnz[j]; p < end; ++p) {
-          const int i = Li[p];
-          double* yi = updates && i >= k2 ? updates + static_cast<std::size_t>(i - k2) * K : y + static_cast<std::size_t>(i) * K;
-          for (int c = 0; c < K; ++c) yi[c] -= Lx[p] * yj[c];
-        }
-      }
-    };
-    auto backward = [&](int j0, int j1) {  // D^-1, then unit L^T
-      for (int j = j1 - 1; j >= j0; --j) {
-        double* yj = y + static_cast<std::size_t>(j) * K;
-        double acc[K];
-        for (int c = 0; c < K; ++c) acc[c] = yj[c] / Lx[Lp[j]];
-        for (int p = Lp[j] + 1, end = Lp[j] + Lnz[j]; p < end; ++p)
-          for (int c = 0; c < K; ++c) acc[c] -= Lx[p] * y[static_cast<std::size_t>(Li[p]) * K + c];
-        for (int c = 0; c < K; ++c) yj[c] = acc[c];
-      }
-    };
-    auto gather = [&](int j0, int j1) {
-      for (int j = j0; j < j1; ++j)
-        for (int c = 0; c < K; ++c) y[static_cast<std::size_t>(j) * K + c] = B[element(perm[j], c)];
-    };
-    auto scatter = [&](int j0, int j1) {
-      for (int j = j0; j < j1; ++j)
-        for (int c = 0; c < K; ++c) X[element(perm[j], c)] = y[static_cast<std::size_t>(j) * K + c];
-    };
-    auto half_forward = [&](int h) {
-      const int j0 = h == 0 ? 0 : k1, j1 = h == 0 ? k1 : k2;
-      gather(j0, j1);
-      std::fill(separator_updates[h], separator_updates[h] + static_cast<std::size_t>(ns) * K, 0.0);
-      forward(j0, j1, separator_updates[h]);
-    };
-    auto separator = [&] {
-      gather(k2, n);
-      for (std::size_t t = 0; t < static_cast<std::size_t>(ns) * K; ++t)
-        y[static_cast<std::size_t>(k2) * K + t] += separator_updates[0][t] + separator_updates[1][t];
-      forward(k2, n, nullptr);
-      backward(k2, n);
-      scatter(k2, n);
-    };
-    auto half_backward = [&](int h) {
-      const int j0 = h == 0 ? 0 : k1, j1 = h == 0 ? k1 : k2;
-      backward(j0, j1);
-      scatter(j0, j1);
-    };
-    const int threads = threads_ > 1 ? 2 : 1;
-    parallel_parts(threads, 2, half_forward);
-    separator();
-    parallel_parts(threads, 2, half_backward);
-  }
+  void split_solve(const double* B, double* X);
 
   /// The cut of analyze(): perm orders half 1 (perm[0, k1)), half 2
   /// (perm[k1, k2)) and the separator (perm[k2, n)). False when the graph
   /// has no balanced breadth-first cut (then the caller orders as usual).
-  bool split_ordering(const SparseMatrix& A, std::vector<int>& perm, int& k1, int& k2) {
-    const int n = static_cast<int>(A.rows());
-    const int* ap = A.outerIndexPtr();
-    const int* ai = A.innerIndexPtr();
-    // Adjacency of the full symmetric pattern, diagonal left out.
-    std::vector<int> ptr(static_cast<std::size_t>(n) + 1, 0), adj;
-    for (int j = 0; j < n; ++j)
-      for (int t = ap[j]; t < ap[j + 1]; ++t)
-        if (ai[t] != j) ++ptr[ai[t] + 1], ++ptr[j + 1];
-    for (int i = 0; i < n; ++i) ptr[i + 1] += ptr[i];
-    adj.resize(static_cast<std::size_t>(ptr[n]));
-    {
-      std::vector<int> fill(ptr.begin(), ptr.end() - 1);
-      for (int j = 0; j < n; ++j)
-        for (int t = ap[j]; t < ap[j + 1]; ++t)
-          if (ai[t] != j) adj[fill[ai[t]]++] = j, adj[fill[j]++] = ai[t];
-    }
-    // Breadth-first levels from root over its component (level must be -1
-    // there); returns the component's size, its last vertex is queue[size - 1].
-    std::vector<int> level(static_cast<std::size_t>(n), -1), queue(static_cast<std::size_t>(n));
-    auto bfs = [&](int root) {
-      int head = 0, tail = 0;
-      level[root] = 0;
-      queue[tail++] = root;
-      while (head < tail) {
-        const int v = queue[head++];
-        for (int t = ptr[v]; t < ptr[v + 1]; ++t)
-          if (level[adj[t]] < 0) level[adj[t]] = level[v] + 1, queue[tail++] = adj[t];
-      }
-      return tail;
-    };
-    // Start in the largest component (a multi-part model's small parts
-    // would give a lopsided cut), from a pseudo-peripheral vertex: the
-    // farthest from a first sweep.
-    int root = -1, largest = 0;
-    for (int v = 0; v < n; ++v)
-      if (level[v] < 0 && ptr[v + 1] > ptr[v]) {
-        const int size = bfs(v);
-        if (size > largest) largest = size, root = v;
-      }
-    if (root < 0) return false;
-    std::fill(level.begin(), level.end(), -1);
-    const int far = queue[bfs(root) - 1];
-    std::fill(level.begin(), level.end(), -1);
-    bfs(far);
-    const int depth = 1 + *std::max_element(level.begin(), level.end());
-    std::vector<int> count(static_cast<std::size_t>(depth), 0);
-    int unreached = 0;  // other components: they join half 1
-    for (int v = 0; v < n; ++v) level[v] < 0 ? ++unreached : ++count[level[v]];
-    // The separating level that balances the halves best.
-    int best = -1;
-    long best_gap = n;
-    for (int l = 0, below = unreached; l < depth; below += count[l], ++l) {
-      const long gap = std::labs(static_cast<long>(below) - (n - below - count[l]));
-      if (gap < best_gap) best_gap = gap, best = l;
-    }
-    int n1 = unreached, ns = count[best];
-    for (int l = 0; l < best; ++l) n1 += count[l];
-    const int n2 = n - n1 - ns;
-    if (std::min(n1, n2) < n / 4 || ns > n / 16) return false;  // lopsided or a fat cut: not worth it
-    std::vector<int> member(static_cast<std::size_t>(n));
-    for (int v = 0; v < n; ++v) member[v] = level[v] < best ? 0 : level[v] == best ? 2 : 1;
-    perm.resize(static_cast<std::size_t>(n));
-    cholmod_sparse a = view(A);
-    if (!cholmod_camd(&a, nullptr, 0, member.data(), perm.data(), &common_) || common_.status < CHOLMOD_OK) return false;
-    k1 = n1;
-    k2 = n1 + n2;
-    return true;
-  }
+  bool split_ordering(const SparseMatrix& A, std::vector<int>& perm, int& k1, int& k2);
 
   /// Numeric LDL^T of a split analysis: rows of the two halves on two
   /// threads (cholmod_rowfac on disjoint row ranges: each row reads and
   /// writes only columns of its own half), then the separator's rows.
-  int split_factorize(cholmod_sparse& a) {
-    int* perm = static_cast<int*>(factor_->Perm);
-    cholmod_sparse* C = cholmod_ptranspose(&a, 2, perm, nullptr, 0, &common_);  // A(p, p)', upper
-    if (!C) return 0;
-    if (factor_->xtype == CHOLMOD_PATTERN) {
-      // rowfac fills each column to exactly the analysis's count: no slack
-      // (by default each column gets 20% + 5 more), so a quarter less memory
-      // to fault in here and to stream in every solve. Row updates grow the
-      // columns they need to (CHOLMOD reallocates those, with the defaults).
-      const double grow1 = common_.grow1;
-      const size_t grow2 = common_.grow2;
-      common_.grow1 = 1.0, common_.grow2 = 0;
-      cholmod_change_factor(CHOLMOD_REAL, 0, 0, 0, 1, factor_, &common_);
-      common_.grow1 = grow1, common_.grow2 = grow2;
-    } else {  // refactorization: empty every column, as rowfac does for a full range
-      factor_->minor = static_cast<size_t>(n_);
-      int* nz = static_cast<int*>(factor_->nz);
-      std::fill(nz, nz + n_, 1);
-    }
-    int ok = common_.status >= CHOLMOD_OK;
-    double beta[2] = {0, 0};
-    const size_t k1 = static_cast<size_t>(split_[0]), k2 = static_cast<size_t>(split_[1]);
-    if (ok) {
-      int ok1 = 1, ok2 = 1;
-      run_both(threads_ > 1, [&] { ok1 = cholmod_rowfac(C, nullptr, beta, 0, k1, factor_, &common_); },
-               [&] { ok2 = cholmod_rowfac(C, nullptr, beta, k1, k2, factor_, &helper_common_); });
-      if (helper_common_.status == CHOLMOD_NOT_POSDEF) common_.status = CHOLMOD_NOT_POSDEF;
-      ok = ok1 && ok2 && helper_common_.status >= CHOLMOD_OK;
-      if (ok && common_.status >= CHOLMOD_OK) ok = cholmod_rowfac(C, nullptr, beta, k2, static_cast<size_t>(n_), factor_, &common_);
-    }
-    cholmod_free_sparse(&C, &common_);
-    return ok;
-  }
+  int split_factorize(cholmod_sparse& a);
 
   template <class Column>
-  Status apply_row_modifications(const std::vector<int>& deleted, const std::vector<int>& added, Column& column) {
-    if (factor_->is_super || factor_->is_ll) {
-      // rowadd/rowdel work on a simplicial LDL^T; unpacked leaves room for fill.
-      if (!cholmod_change_factor(CHOLMOD_REAL, 0, 0, 0, 0, factor_, &common_) || common_.status < CHOLMOD_OK)
-        return failure("CHOLMOD: conversion to LDL^T for row updates failed");
-    }
-    const int* perm = static_cast<const int*>(factor_->Perm);
-    std::vector<int> pinv(static_cast<std::size_t>(n_));
-    for (Eigen::Index k = 0; k < n_; ++k) pinv[perm ? perm[k] : k] = static_cast<int>(k);
-    for (const int i : deleted) {
-      if (i < 0 || i >= n_) return Status::invalid_input("CHOLMOD: row " + std::to_string(i) + " out of range");
-      if (!cholmod_rowdel(static_cast<size_t>(pinv[i]), nullptr, factor_, &common_) || common_.status < CHOLMOD_OK)
-        return failure("CHOLMOD: row deletion failed");
-    }
-    std::vector<int> rows;
-    std::vector<double> values;
-    std::vector<std::pair<int, double>> entries;
-    for (const int i : added) {
-      if (i < 0 || i >= n_) return Status::invalid_input("CHOLMOD: row " + std::to_string(i) + " out of range");
-      rows.clear();
-      values.clear();
-      column(i, rows, values);
-      entries.clear();
-      for (std::size_t t = 0; t < rows.size(); ++t) entries.emplace_back(pinv[rows[t]], values[t]);
-      std::sort(entries.begin(), entries.end());
-      for (std::size_t t = 0; t < entries.size(); ++t) rows[t] = entries[t].first, values[t] = entries[t].second;
-      if (is_split()) {  // a row added back may couple the halves (it was an empty identity row at the cut)
-        const int side = pinv[i] < split_[0] ? 0 : pinv[i] < split_[1] ? 1 : 2;
-        for (const int r : rows) {
-          const int other = r < split_[0] ? 0 : r < split_[1] ? 1 : 2;
-          if (side != 2 && other != 2 && other != side) unsplit_ = true;
-        }
-      }
-      int colptr[2] = {0, static_cast<int>(rows.size())};
-      cholmod_sparse r{};
-      r.nrow = static_cast<size_t>(n_);
-      r.ncol = 1;
-      r.nzmax = rows.size();
-      r.p = colptr;
-      r.i = rows.data();
-      r.x = values.data();
-      r.stype = 0;
-      r.itype = CHOLMOD_INT;
-      r.xtype = CHOLMOD_REAL;
-      r.dtype = CHOLMOD_DOUBLE;
-      r.sorted = 1;
-      r.packed = 1;
-      const size_t k = static_cast<size_t>(pinv[i]);
-      if (!cholmod_rowadd(k, &r, factor_, &common_) || common_.status < CHOLMOD_OK)
-        return failure("CHOLMOD: row addition failed");
-      // D(k) leads column k of a simplicial LDL^T.
-      const double dk = static_cast<const double*>(factor_->x)[static_cast<const int*>(factor_->p)[k]];
-      if (!(dk > 0) || !std::isfinite(dk))
-        return Status::numerical_issue("CHOLMOD: matrix is not positive definite after adding row " + std::to_string(i));
-    }
-    return Status::Ok();
-  }
+  Status apply_row_modifications(const std::vector<int>& deleted, const std::vector<int>& added, Column& column);
 
   void start() {
     for (cholmod_common* c : {&common_, &helper_common_}) {
@@ -715,10 +427,15 @@ class CholmodLLT {
   int factorizations_ = 0;
   int analyses_ = 0;
   int row_modifications_ = 0;
-  CholmodMode mode_ = CholmodMode::Auto;
-  CholmodOrdering ordering_ = CholmodOrdering::Auto;
+  FactorLayout mode_ = FactorLayout::Auto;
+  FillOrdering ordering_ = FillOrdering::Auto;
   bool numeric_ok_ = false;
 };
 
 }  // namespace detail
 }  // namespace deform
+
+#define DEFORM_DETAIL_CHOLMOD_HPP_DECLARED
+// Members defined by concern:
+#include "deform/detail/cholmod_split.hpp"   // two halves factored and solved on two threads
+#include "deform/detail/cholmod_modify.hpp"  // modify_rows(): row deletions and additions

@@ -1,0 +1,301 @@
+// ArapSolver's solve(): the local-global iteration with its accelerations and
+// stop rules, the global step, and the follower components.
+//
+// Part of deform/arap.hpp, which includes it after declaring ArapSolver;
+// not a standalone header.
+#pragma once
+
+#ifndef DEFORM_ARAP_HPP_DECLARED
+#error "include <deform/arap.hpp>, not arap_solve.hpp"
+#endif
+
+namespace deform {
+
+template <class Scalar, int Dim>
+double ArapSolver<Scalar, Dim>::lbfgs_iteration(double E, ArapResult& res) {
+  Model& m = model_;
+  constexpr double c1 = 1e-4;    // sufficient decrease (Nocedal & Wright's usual value)
+  constexpr int kHalvings = 3;   // large meshes need more than one halving: a search that ends
+                                 // on the plain step loses the L-BFGS pairs
+  double slope = m.lbfgs.direction(m.x.data(), m.g.data());
+  if (slope < 0) {
+    for (int halvings = 0;; ++halvings, slope *= 0.5) {
+      const double En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
+      if (En <= E + c1 * slope) {
+        m.lbfgs.accept(m.x);
+        return En;
+      }
+      if (halvings == kHalvings) break;
+      m.lbfgs.halve_step(m.x.data());
+    }
+  }
+  ++res.rejected_accelerations;
+  m.lbfgs.reset();
+  std::copy(m.g.begin(), m.g.end(), m.x.begin());
+  return local_step(m.x.data());
+}
+
+template <class Scalar, int Dim>
+Status ArapSolver<Scalar, Dim>::global_step() {
+  Model& m = model_;
+  if constexpr (std::is_same_v<Scalar, double>) {
+    return m.llt.solve_interleaved(m.B.data(), m.g.data(), Dim);
+  } else {
+    const Status s = m.llt.solve_interleaved(m.B.data(), m.X.data(), Dim);
+    if (s.ok()) std::copy(m.X.begin(), m.X.end(), m.g.begin());
+    return s;
+  }
+}
+
+template <class Scalar, int Dim>
+template <class DerivedP, class DerivedU>
+Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res) {
+  using std::to_string;
+  if (!ready_) return Status::not_initialized("ARAP: solve() before a successful compute()");
+  Model& m = model_;
+  const Eigen::Index nh = static_cast<Eigen::Index>(m.handles.size());
+  if (P.rows() != nh || P.cols() != Dim)
+    return Status::invalid_input("ARAP: handle_positions must be " + to_string(nh) + " by " + to_string(Dim) + ", got " +
+                                 to_string(P.rows()) + " by " + to_string(P.cols()));
+  if (U.rows() != m.n_input || U.cols() != Dim)
+    return Status::invalid_input("ARAP: U must be " + to_string(m.n_input) + " by " + to_string(Dim) + ", got " +
+                                 to_string(U.rows()) + " by " + to_string(U.cols()));
+  for (Eigen::Index h = 0; h < nh; ++h)
+    for (int d = 0; d < Dim; ++d)
+      if (!std::isfinite(static_cast<double>(P(h, d))))
+        return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
+  const auto& op = m.op;
+  const int n = op.n;
+  // The iteration runs on positions less `origin`, the centroid of the
+  // fixed rows (handles at their targets, the ROI's boundary where U has
+  // it), which the result is anchored to: every step is unchanged by a
+  // translation, but the global step's residual and the energy's rounding
+  // grow with |x|, and a float x would keep little of a mesh far from the
+  // origin.
+  double origin[Dim] = {};
+  int n_fixed = 0;
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < Dim; ++d)
+      if (!std::isfinite(static_cast<double>(U(m.act2glob[i], d))))
+        return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
+                                     ") is not finite");
+  for (Eigen::Index h = 0; h < nh; ++h)
+    if (m.handle_act[h] >= 0) {
+      ++n_fixed;
+      for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(P(h, d));
+    }
+  for (int i = 0; i < n; ++i)
+    if (!m.free[i] && m.handle_of[m.act2glob[i]] < 0) {
+      ++n_fixed;
+      for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(U(m.act2glob[i], d));
+    }
+  for (int d = 0; d < Dim && n_fixed > 0; ++d) origin[d] /= n_fixed;
+  // Initial guess from U; handles at their targets. The other fixed rows
+  // (the ROI's boundary) stay where U has them.
+  auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < Dim; ++d) {
+      m.x[i * Dim + d] = internal(static_cast<double>(U(m.act2glob[i], d)), d);
+      if (!std::isfinite(static_cast<double>(m.x[i * Dim + d])))  // a float Scalar's range
+        return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
+                                     ") is out of range");
+    }
+  for (Eigen::Index h = 0; h < nh; ++h)
+    if (m.handle_act[h] >= 0)
+      for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = internal(static_cast<double>(P(h, d)), d);
+  // bfix, on the rows it touches: fixed rows' positions, and free rows
+  // next to fixed ones -L_fixed x_fixed (capacity reserved by compute()).
+  m.bfix_rows.clear();
+  m.bfix_vals.clear();
+  for (int i = 0; i < n; ++i) {
+    double v[Dim];
+    bool touched = !m.free[i];
+    for (int d = 0; d < Dim; ++d) v[d] = touched ? static_cast<double>(m.x[i * Dim + d]) : 0.0;
+    for (int s = op.L.ptr[i]; s < op.L.ptr[i + 1] && m.free[i]; ++s) {
+      const int j = op.L.idx[s];
+      if (m.free[j]) continue;
+      touched = true;
+      for (int d = 0; d < Dim; ++d) v[d] -= op.L_val[s] * static_cast<double>(m.x[j * Dim + d]);
+    }
+    if (!touched) continue;
+    m.bfix_rows.push_back(i);
+    m.bfix_vals.insert(m.bfix_vals.end(), v, v + Dim);
+  }
+
+  const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
+  const bool lbfgs = m.opts.acceleration == ArapAcceleration::Lbfgs;
+  const bool nesterov = m.opts.acceleration == ArapAcceleration::Nesterov;
+  if (aa) m.aa.reset();
+  if (lbfgs) m.lbfgs.reset();
+  if (nesterov) m.nesterov.restart();
+  // Warm starts begin from the identity so that a solve's result depends
+  // on its inputs only, not on earlier solves.
+  m.warm.reset(static_cast<std::size_t>(op.n_cells));
+  res.energy_history.clear();
+  // Reserved up front so that the loop allocates nothing, up to a cap: a
+  // max_iterations of INT_MAX would otherwise ask for 16 GiB per history.
+  const std::size_t history = static_cast<std::size_t>(std::min(m.opts.max_iterations, kReservedHistory));
+  res.energy_history.reserve(history);
+  res.time_history.clear();
+  res.time_history.reserve(history);
+  const auto t0 = std::chrono::steady_clock::now();
+  double E = n == 0 ? 0.0 : local_step(m.x.data());
+  res.initial_energy = E;
+  // FromGuess: the first local step sees U as passed in, handle rows too
+  // (g is scratch until the first global step).
+  bool guess_start = false;
+  if (n > 0 && m.opts.initial_rotations == ArapInitialRotations::FromGuess) {
+    std::copy(m.x.begin(), m.x.end(), m.g.begin());
+    bool finite = true;
+    for (Eigen::Index h = 0; h < nh; ++h) {
+      const int a = m.handle_act[h];
+      if (a < 0) continue;
+      for (int d = 0; d < Dim; ++d) {
+        const Scalar u = internal(static_cast<double>(U(m.handles[h], d)), d);
+        finite = finite && std::isfinite(static_cast<double>(u));
+        guess_start = guess_start || u != m.x[a * Dim + d];
+        m.g[a * Dim + d] = u;
+      }
+    }
+    guess_start = guess_start && finite;
+    if (guess_start) {
+      std::copy(m.x.begin(), m.x.end(), m.x0.begin());
+      local_step(m.g.data());
+    }
+  }
+  bool rejected_last = false;
+  const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
+  const double max_move = m.opts.displacement_tolerance * m.diagonal;
+  res.stop = n > 0 && m.opts.max_iterations > 0 ? ArapStop::IterationCap : ArapStop::NothingToSolve;
+  for (int it = 0; it < m.opts.max_iterations && n > 0; ++it) {
+    Status s = global_step();
+    if (!s.ok()) return s;
+    const bool first_from_guess = guess_start && it == 0;
+    double En;
+    bool momentum = false;  // a Nesterov step with beta > 0
+    // The plain step G(x) = g moves the free vertices this far; when that is
+    // small enough it is taken, whatever the acceleration, and ends the solve.
+    const double moved = first_from_guess ? std::numeric_limits<double>::infinity() : plain_step_length();
+    if (!first_from_guess) res.displacement = m.diagonal > 0 ? moved / m.diagonal : 0.0;
+    const bool small_step = max_move > 0 && moved <= max_move;
+    if (small_step) {
+      m.x.swap(m.g);
+      En = local_step(m.x.data(), nullptr, m.energy_from_solve);
+    } else if (lbfgs && !first_from_guess) {
+      En = lbfgs_iteration(E, res);
+    } else {
+      if (aa && !first_from_guess) {
+        m.aa.step(m.g.data(), m.x.data());
+      } else if (nesterov && !first_from_guess) {
+        momentum = m.nesterov.extrapolate(m.g, m.x.data()) > 0;
+      } else {
+        m.x.swap(m.g);  // g is rewritten by the next global step
+      }
+      // x solves the system for B unless accelerated
+      const bool accelerated = momentum || (aa && !first_from_guess);
+      En = local_step(m.x.data(), nullptr, m.energy_from_solve && !accelerated);
+      if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
+        std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
+        local_step(m.x.data());
+        s = global_step();
+        if (!s.ok()) return s;
+        std::copy(m.g.begin(), m.g.end(), m.x.begin());
+        En = local_step(m.x.data());
+      } else if (momentum && !(En <= E)) {  // restart: the plain step G(x) never raises E
+        ++res.rejected_accelerations;
+        momentum = false;
+        m.nesterov.fall_back(m.x);
+        En = local_step(m.x.data());
+      } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
+        ++res.rejected_accelerations;
+        if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
+        rejected_last = true;
+        std::copy(m.g.begin(), m.g.end(), m.x.begin());
+        En = local_step(m.x.data());
+      } else {
+        rejected_last = false;
+      }
+    }
+    res.iterations = it + 1;
+    res.energy_history.push_back(En);
+    res.time_history.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    const double drop = E - En;
+    E = En;
+    if (m.opts.on_iteration && !m.opts.on_iteration(res.iterations, En, res.time_history.back())) {
+      res.stop = ArapStop::Callback;
+      break;
+    }
+    if (small_step) {
+      res.converged = true;
+      res.stop = ArapStop::DisplacementTolerance;
+      break;
+    }
+    if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
+      // A momentum step can stall where the energy turns; the next
+      // (plain) step decides.
+      if (momentum) {
+        m.nesterov.restart();
+        continue;
+      }
+      res.converged = true;
+      res.stop = ArapStop::EnergyTolerance;
+      break;
+    }
+    if (m.opts.max_seconds > 0 && res.time_history.back() >= m.opts.max_seconds) {
+      res.stop = ArapStop::TimeBudget;
+      break;
+    }
+  }
+  if (!std::isfinite(E)) return Status::numerical_issue("ARAP: the energy became non-finite");
+  res.energy = E;
+  if (m.opts.max_iterations == 0) res.converged = m.opts.tolerance == 0;
+  // Commit.
+  for (int i = 0; i < n; ++i)
+    if (m.free[i])
+      for (int d = 0; d < Dim; ++d)
+        U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
+  for (Eigen::Index h = 0; h < nh; ++h)
+    for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
+  move_followers(U);
+  return Status::Ok();
+}
+
+template <class Scalar, int Dim>
+double ArapSolver<Scalar, Dim>::plain_step_length() const {
+  const Model& m = model_;
+  double worst = 0;
+  for (int i = 0; i < m.op.n; ++i) {
+    double d2 = 0;
+    for (int d = 0; d < Dim; ++d) {
+      const double t = static_cast<double>(m.g[i * Dim + d]) - static_cast<double>(m.x[i * Dim + d]);
+      d2 += t * t;
+    }
+    if (m.free[i] && !(d2 <= worst)) worst = d2;  // a NaN step is never small
+  }
+  return std::sqrt(worst);
+}
+
+template <class Scalar, int Dim>
+template <class DerivedU>
+void ArapSolver<Scalar, Dim>::move_followers(Eigen::MatrixBase<DerivedU>& U) const {
+  const Model& m = model_;
+  const auto& fl = m.followers;
+  using MatD = Eigen::Matrix<double, Dim, Dim>;
+  using VecD = Eigen::Matrix<double, Dim, 1>;
+  const auto solved = [&U](int i, int d) { return static_cast<double>(U(i, d)); };
+  for (int f = 0; f < fl.count(); ++f) {
+    if (!fl.moves[f]) continue;
+    MatD M;
+    VecD b_cg;
+    fl.cross_covariance(f, m.V_in.data(), solved, M, b_cg);
+    const MatD R = detail::closest_rotation_double<Dim>(M, RotationMethod::Fast);  // Umeyama eq. (39), s = 1
+    const VecD t = b_cg - R * fl.rest_centroid[f];                                // eq. (40)
+    for (int k = fl.vertex_start[f]; k < fl.vertex_start[f + 1]; ++k) {
+      const int v = fl.vertices[k];
+      const VecD u = R * Eigen::Map<const VecD>(&m.V_in[std::size_t(v) * Dim]) + t;
+      for (int d = 0; d < Dim; ++d) U(v, d) = static_cast<typename DerivedU::Scalar>(u[d]);
+    }
+  }
+}
+
+}  // namespace deform
