@@ -50,7 +50,7 @@ const char* kUsage =
     "                    spacing --spacing (0.1), holding the cells within --half-width (1);\n"
     "                    kring: one cluster per vertex, its --rings (2) mesh neighbourhood\n"
     "  --pin SEL         vertices held in place\n"
-    "  --ground          collide with the ground plane; --friction F in 0..1 (default 0.5)\n"
+    "  --ground          collide with the ground plane; --friction F: Coulomb's mu (default 0.5)\n"
     "  --damping D       velocity decay rate in 1/s (default 0)\n"
     "  --mass M          area (default: a third of the adjacent triangles' area) or uniform\n"
     "  --iterations N    implicit local/global iterations per step (default 10)\n"
@@ -104,7 +104,7 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
     else if (a == "--spacing") err = real(1e-4, 1e3, cli.spacing, "a number in [1e-4, 1000]");
     else if (a == "--half-width") err = whole(0, 16, cli.half_width, "a whole number in [0, 16]");
     else if (a == "--rings") err = whole(0, 16, cli.rings, "a whole number in [0, 16]");
-    else if (a == "--friction") err = real(0, 1, cli.friction, "a number in [0, 1]");
+    else if (a == "--friction") err = real(0, 100, cli.friction, "a Coulomb coefficient in [0, 100]");
     else if (a == "--damping") err = real(0, 1e6, cli.damping, "a number in [0, 1e6]");
     else if (a == "--iterations") err = whole(1, 10000, cli.iterations, "a whole number in [1, 10000]");
     else if (a == "--threads") err = whole(0, 1024, cli.threads, "a whole number in [0, 1024]");

@@ -46,11 +46,15 @@ inline void do_not_optimize(const T& value) {
   asm volatile("" : : "g"(&value) : "memory");
 }
 
-/// Command line: --quick | --full (size preset), --out DIR (CSV folder).
+/// Command line: --quick | --full (size preset), --out DIR (CSV folder),
+/// --only NAME (one section of a bench).
 struct Args {
   enum class Size { Quick, Default, Full } size = Size::Default;
   std::string out = ".";
+  std::string only;  // empty: every section
   bool quick() const { return size == Size::Quick; }
+  /// True when section `name` is to run.
+  bool runs(const char* name) const { return only.empty() || only == name; }
   bool full() const { return size == Size::Full; }
 };
 
@@ -61,8 +65,9 @@ inline Args parse_args(int argc, char** argv) {
     if (s == "--quick") a.size = Args::Size::Quick;
     else if (s == "--full") a.size = Args::Size::Full;
     else if (s == "--out" && i + 1 < argc) a.out = argv[++i];
+    else if (s == "--only" && i + 1 < argc) a.only = argv[++i];
     else {
-      std::fprintf(stderr, "usage: %s [--quick|--full] [--out DIR]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--quick|--full] [--out DIR] [--only SECTION]\n", argv[0]);
       std::exit(2);
     }
   }

@@ -221,6 +221,7 @@ void accuracy_vs_cost(const bench::Args& a) {
 struct DropOutcome {
   bool blew_up = false;
   double penetration = 0, vmax = 0, height_ratio = 0;
+  double shape_error = 0;  // largest relative change of a pairwise distance from rest, at the end
   int steps = 0;
 };
 
@@ -242,6 +243,12 @@ DropOutcome drop(const Body& b, const ShapeMatchingOptions& o, double dt, int st
   }
   out.vmax = s.velocities().rowwise().norm().maxCoeff();
   out.height_ratio = (s.positions().col(1).maxCoeff() - s.positions().col(1).minCoeff()) / h0;
+  const auto& X = s.positions();
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    for (Eigen::Index j = i + 1; j < X.rows(); ++j) {
+      const double d0 = (b.X.row(i) - b.X.row(j)).norm();
+      out.shape_error = std::max(out.shape_error, std::abs((X.row(i) - X.row(j)).norm() - d0) / d0);
+    }
   return out;
 }
 
@@ -249,8 +256,9 @@ void stability_map(const bench::Args& a) {
   const int steps = a.quick() ? 1000 : 10000;
   Body b = lattice_body(6, 6, 6, 0.1, 1, 1.0);
   bench::Csv csv(a.out + "/sm_stability.csv",
-                 "integrator,dt,stiffness,blew_up,steps_run,max_penetration,final_vmax,height_ratio");
-  std::printf("\n[stability map] 216-particle box dropped from 1 m, %d steps; ground, friction 0.5, damping 1/s\n",
+                 "integrator,dt,stiffness,blew_up,steps_run,max_penetration,final_vmax,height_ratio,shape_error");
+  std::printf("\n[stability map] 216-particle box dropped from 1 m, %d steps; ground, friction 0.5, damping 1/s, "
+              "default iterations\n",
               steps);
   const std::vector<double> dts{1.0 / 240, 1.0 / 120, 1.0 / 60, 1.0 / 30, 1.0 / 20, 1.0 / 10};
   int fails[2] = {0, 0}, runs[2] = {0, 0};
@@ -265,13 +273,12 @@ void stability_map(const bench::Args& a) {
         o.ground = true;
         o.friction = 0.5;
         o.damping = 1;
-        o.max_iterations = 10;
         o.threads = 1;
         const DropOutcome d = drop(b, o, dt, steps);
         ++runs[impl];
         fails[impl] += d.blew_up;
         const char* name = impl ? "implicit" : "explicit";
-        csv.row(name, dt, k, d.blew_up ? 1 : 0, d.steps, d.penetration, d.vmax, d.height_ratio);
+        csv.row(name, dt, k, d.blew_up ? 1 : 0, d.steps, d.penetration, d.vmax, d.height_ratio, d.shape_error);
         if (d.blew_up || d.height_ratio < 0.5 || d.height_ratio > 1.5)
           std::printf("  %s k=%g dt=1/%.0f: %s after %d steps (height ratio %.2f)\n", name, k, 1 / dt,
                       d.blew_up ? "BLEW UP" : "collapsed/expanded", d.steps, d.height_ratio);
@@ -360,11 +367,11 @@ int main(int argc, char** argv) {
   const bench::Args a = bench::parse_args(argc, argv);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress visible when redirected
   std::printf("machine: %s\n", bench::machine_description().c_str());
-  explicit_cost(a);
-  implicit_scaling(a);
-  accuracy_vs_cost(a);
-  energy_vs_dt(a);
-  cantilever(a);
-  stability_map(a);
+  if (a.runs("explicit_cost")) explicit_cost(a);
+  if (a.runs("implicit_scaling")) implicit_scaling(a);
+  if (a.runs("accuracy")) accuracy_vs_cost(a);
+  if (a.runs("energy")) energy_vs_dt(a);
+  if (a.runs("cantilever")) cantilever(a);
+  if (a.runs("stability")) stability_map(a);
   return 0;
 }

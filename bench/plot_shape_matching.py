@@ -36,30 +36,39 @@ def stability(d):
     machine, rows = load(d, "sm_stability.csv")
     if not rows:
         return
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, kind in zip(axes, ["explicit", "implicit"]):
+    has_shape = "shape_error" in rows[0]
+    panels = [("height", "final height / rest height")] + ([("shape", "shape error at the end")] if has_shape else [])
+    fig, axes = plt.subplots(len(panels), 2, figsize=(11, 4.2 * len(panels)), squeeze=False)
+    for col, kind in enumerate(["explicit", "implicit"]):
         r = [x for x in rows if x["integrator"] == kind]
         dts = sorted({float(x["dt"]) for x in r})
         ks = sorted({float(x["stiffness"]) for x in r})
-        for x in r:
-            i, j = dts.index(float(x["dt"])), ks.index(float(x["stiffness"]))
-            blew = x["blew_up"] == "1"
-            h = float(x["height_ratio"])
-            color = "black" if blew else plt.cm.RdYlGn(min(max(h, 0.0), 1.0))
-            ax.add_patch(plt.Rectangle((i - 0.5, j - 0.5), 1, 1, color=color))
-            label = "blow-up" if blew else "%.2f\npen %.0fmm" % (h, 1000 * float(x["max_penetration"]))
-            ax.text(i, j, label, ha="center", va="center", fontsize=6)
-        ax.set_xlim(-0.5, len(dts) - 0.5)
-        ax.set_ylim(-0.5, len(ks) - 0.5)
-        ax.set_xticks(range(len(dts)))
-        ax.set_xticklabels(["1/%.0f" % (1 / t) for t in dts])
-        ax.set_yticks(range(len(ks)))
-        ax.set_yticklabels(["%g" % k for k in ks])
-        ax.set_xlabel("dt [s]")
-        ax.set_ylabel("alpha" if kind == "explicit" else "k [1/s^2]")
-        ax.set_title("%s: final height / rest height (green = holds shape)" % kind, fontsize=9)
+        for row, (panel, title) in enumerate(panels):
+            ax = axes[row][col]
+            for x in r:
+                i, j = dts.index(float(x["dt"])), ks.index(float(x["stiffness"]))
+                blew = x["blew_up"] == "1"
+                if panel == "height":
+                    h = float(x["height_ratio"])
+                    color = "black" if blew else plt.cm.RdYlGn(min(max(h, 0.0), 1.0))
+                    label = "blow-up" if blew else "%.3f\npen %.1fmm" % (h, 1000 * float(x["max_penetration"]))
+                else:
+                    e = float(x["shape_error"])
+                    # green within 1%, red from 30%
+                    color = "black" if blew else plt.cm.RdYlGn(1.0 - min(max((e - 0.01) / 0.29, 0.0), 1.0))
+                    label = "blow-up" if blew else "%.1f%%" % (100 * e)
+                ax.add_patch(plt.Rectangle((i - 0.5, j - 0.5), 1, 1, color=color))
+                ax.text(i, j, label, ha="center", va="center", fontsize=6)
+            ax.set_xlim(-0.5, len(dts) - 0.5)
+            ax.set_ylim(-0.5, len(ks) - 0.5)
+            ax.set_xticks(range(len(dts)))
+            ax.set_xticklabels(["1/%.0f" % (1 / t) for t in dts])
+            ax.set_yticks(range(len(ks)))
+            ax.set_yticklabels(["%g" % k for k in ks])
+            ax.set_xlabel("dt [s]")
+            ax.set_ylabel("alpha" if kind == "explicit" else "k [1/s^2]")
+            ax.set_title("%s: %s" % (kind, title), fontsize=9)
     save(fig, d, "sm_stability.png", machine)
-
 
 def single_chart(d, name):
     """(machine, rows, fig, ax) for one 6x4 panel of CSV `name`, or None when there is no data."""

@@ -40,6 +40,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                                      : deform::ShapeMatchingIntegrator::Explicit;
   options.mode = static_cast<deform::ShapeMatchingMode>(in.byte() % 3);
   options.ground = in.byte() % 2;
+  options.friction = in.byte() % 4 == 0 ? in.coordinate() : in.byte() / 128.0;  // Coulomb mu, sometimes out of range
+  if (in.byte() % 2) {  // a contact plane, its normal sometimes degenerate
+    deform::ShapeMatchingContactPlane plane;
+    for (double& c : plane.normal) c = in.byte() % 8 == 0 ? in.coordinate() : in.byte() / 64.0 - 2.0;
+    plane.offset = in.byte() / 32.0 - 4.0;
+    options.planes.push_back(plane);
+  }
   options.max_iterations = in.integer(1, 6);
 
   sim.compute(X, m, clusters, options);

@@ -104,7 +104,12 @@ struct ShapeMatchingOptions : ShapeMatchingSystem {
   bool ground = false;         ///< default false: contact with the plane y >= ground_height
   double ground_height = 0.0;  ///< default 0
   std::vector<ShapeMatchingContactPlane> planes;  ///< default none: further contact half-spaces
-  double friction = 0.0;  ///< default 0: fraction of tangential motion removed in contact, [0, 1]
+  /// default 0 (frictionless): Coulomb's coefficient mu >= 0. A particle in
+  /// contact sticks while its tangential force is at most mu times its
+  /// normal force and slides against its slip otherwise. Implicit: inside
+  /// the solve (docs/shape_matching.md#contact); Explicit: at the position
+  /// level, the tangential correction bounded by mu times the normal one.
+  double friction = 0.0;
   int max_iterations = 20;  ///< default 20: Implicit iteration cap (>= 1)
   /// default 1e-6: Implicit stops when the largest position change of an
   /// iteration is below tolerance times the rest bounding-box diagonal.

@@ -14,6 +14,7 @@
 
 #include "deform/detail/cholmod.hpp"
 #include "deform/detail/guard.hpp"
+#include "deform/detail/implicit_contact.hpp"
 #include "deform/detail/parallel.hpp"
 #include "deform/shape_matching.hpp"
 #include "deform/status.hpp"
@@ -70,6 +71,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using Base::pinc_;
   using Base::pinc_offset_;
   using Base::pinned_;
+  using Base::plane_d_;
+  using Base::plane_n_;
   using Base::project_contacts;
   using Base::q_;
   using Base::qq_;
@@ -178,8 +181,10 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     }
     factor_dt_ = dt;
     factor_dirty_ = false;
+    contacts_.reset(n_);  // its entries of A^-1 belong to the old factor
     B_.resize(n_, Dim);
     X_.resize(n_, Dim);
+    anchor_.resize(n_, Dim);
     npinned_ = 0;
     for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0;
     return Status::Ok();
@@ -187,7 +192,9 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
 
   /// Minimises 1/(2 dt^2) |x - x~|_M^2 + sum_c k_c/2 sum_i w_i |(x_i - xcm_c) -
   /// R_c q_i|^2 by local (rotations) / global (one prefactored solve) steps
-  /// (Bouaziz et al. 2014, Sec. 4); contact is a projection after each solve.
+  /// (Bouaziz et al. 2014, Sec. 4). Each global step is the exact minimiser
+  /// over the contact half-spaces (detail/implicit_contact.hpp), so the
+  /// iteration converges to the constrained minimiser of the step.
   Status step_implicit(double dt, ShapeMatchingStepResult& r) override {
     Status s = ensure_factor(dt);
     if (!s.ok()) return s;
@@ -213,6 +220,19 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     const double rho2 = opt_.chebyshev_rho * opt_.chebyshev_rho;
     double omega = 1.0;
     const double tol = opt_.tolerance * double(scale_);
+    // the planes in the shifted coordinates of the solve: n . (X + z) >= d
+    half_spaces_.clear();
+    for (size_t p = 0; p < plane_n_.size(); ++p) {
+      Eigen::Matrix<double, Dim, 1> nd = plane_n_[p].template cast<double>();
+      nd.normalize();  // in double: a float normal is unit only to its rounding
+      half_spaces_.add(nd.data(), double(plane_d_[p]) - nd.dot(z));
+    }
+    const double touch = kContactGap * double(scale_);
+    if (half_spaces_.count() > 0)
+      for (int i = 0; i < n_; ++i)
+        for (int d = 0; d < Dim; ++d) anchor_(i, d) = double(x_(i, d)) - z(d);
+    auto solve_column = [&](const double* e, double* c) { return llt_.solve(e, c, 1); };
+    auto solve_all = [&](const double* b, double* x) { return llt_.solve(b, x, Dim); };
     double change = 0;
     int it = 0;
     bool converged = false;
@@ -258,6 +278,9 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
       }
       s = llt_.solve(B_.data(), X_.data(), Dim);
       if (!s.ok()) return s;
+      s = contacts_.enforce(half_spaces_, pinned_.data(), anchor_.data(), opt_.friction, touch, B_.data(), X_.data(), solve_column,
+                            solve_all);
+      if (!s.ok()) return s;
       if (cheb && it > opt_.chebyshev_delay) {
         omega = it == opt_.chebyshev_delay + 1 ? 2.0 / (2.0 - rho2) : 4.0 / (4.0 - rho2 * omega);
       }
@@ -274,7 +297,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
         }
         const Vec old = xn_.row(i).transpose();
         xn_.row(i) = xi.transpose();
-        if (!pinned_[i]) project_contacts(i, x_, xn_);
+        if (cheb && omega != 1.0 && !pinned_[i]) project_contacts(i, x_, xn_);  // the extrapolation may cross a plane
         change = std::max(change, double((xn_.row(i).transpose() - old).cwiseAbs().maxCoeff()));
       }
       if (!std::isfinite(change)) return Status::numerical_issue("implicit step produced a non-finite position; state kept");
@@ -305,7 +328,13 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   Eigen::SparseMatrix<double, Eigen::ColMajor, int> K_, A_;
   std::vector<int> diag_pos_;
   Eigen::MatrixXd B_, X_;  // right-hand sides and solutions, #P by Dim
+  Eigen::MatrixXd anchor_;  // where each particle started the step, shifted (#P by Dim): the sticking positions
   detail::CholmodLLT llt_;
+  /// A particle within this fraction of the rest diagonal below a plane
+  /// joins the contact set of the global step.
+  static constexpr double kContactGap = 1e-9;
+  detail::ImplicitContacts<Dim> contacts_;    // contact forces of the global step, kept for the factor
+  detail::ContactHalfSpaces<Dim> half_spaces_;  // the planes of the current step, shifted
   bool analyzed_ = false;  // A_'s pattern has been analysed by llt_
   int npinned_ = 0;
 };

@@ -35,7 +35,8 @@ Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& 
   for (double g : o.gravity)
     if (!std::isfinite(g)) return Status::invalid_input("gravity must be finite");
   if (!(o.damping >= 0) || !std::isfinite(o.damping)) return Status::invalid_input("damping must be finite and >= 0");
-  if (!(o.friction >= 0 && o.friction <= 1)) return Status::invalid_input("friction must be in [0, 1]");
+  if (!(o.friction >= 0) || !std::isfinite(o.friction))
+    return Status::invalid_input("friction (a Coulomb coefficient) must be finite and >= 0");
   if (!std::isfinite(o.ground_height)) return Status::invalid_input("ground_height must be finite");
   for (size_t p = 0; p < o.planes.size(); ++p) {
     const auto& n = o.planes[p].normal;

@@ -36,9 +36,13 @@ void ShapeMatching<Scalar, Dim>::project_contacts(int i, const PointMatrix& x_ol
     if (depth > Scalar(0)) {
       xi += depth * n;
       if (opt_.friction > 0) {
-        Vec d = xi - x_old.row(i).transpose();
+        // Coulomb friction at the position level (Macklin et al. 2014, Eq. 24):
+        // the normal correction `depth` bounds the tangential one by mu depth;
+        // within it the particle sticks.
+        const Vec d = xi - x_old.row(i).transpose();
         const Vec tang = d - n.dot(d) * n;
-        xi -= Scalar(opt_.friction) * tang;
+        const Scalar slip = tang.norm(), limit = Scalar(opt_.friction) * depth;
+        xi -= slip <= limit ? tang : Vec(tang * (limit / slip));
       }
       y.row(i) = xi.transpose();
     }
