@@ -139,6 +139,7 @@ struct ShapeMatchingStepResult {
   bool converged = true;  ///< Implicit: tolerance met before the cap
   double residual = 0;  ///< Implicit: last position change / rest diagonal
   int awake_particles = 0;  ///< particles integrated this step (sleeping off: all)
+  int contacts = 0;  ///< Implicit: particle-plane contacts pushing at the end of the step
 };
 
 /// Names before the module prefix (docs/migration.md); kept for one release.

@@ -320,6 +320,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     r.converged = converged;
     r.residual = change / double(scale_);
     r.awake_particles = n_;
+    r.contacts = contacts_.active_contacts();
     return Status::Ok();
   }
 

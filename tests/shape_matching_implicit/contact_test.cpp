@@ -60,7 +60,12 @@ Rest drop(int n, double k, double dt, double seconds) {
   const Eigen::MatrixXd x0 = box(n, 1.0);
   REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
   const int steps = static_cast<int>(std::lround(seconds / dt));
-  for (int s = 0; s < steps; ++s) REQUIRE(sim.step(dt).status.ok());
+  deform::ShapeMatchingStepResult last;
+  for (int s = 0; s < steps; ++s) {
+    last = sim.step(dt);
+    REQUIRE(last.status.ok());
+  }
+  CHECK(last.contacts >= n * n);  // at least its bottom layer pushes on the ground
   Rest r;
   r.x = sim.positions();
   r.speed = sim.velocities().rowwise().norm().maxCoeff();

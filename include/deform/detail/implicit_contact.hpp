@@ -11,9 +11,9 @@
 // where q_a = n_a . xu_{i_a} - d_a is the gap at the unconstrained solution
 // xu = A^-1 b and S_ab = (A^-1)_{i_a i_b} (n_a . n_b) is the Delassus
 // operator of the contacts (Moreau 1988). S is symmetric positive
-// semi-definite, so the LCP is the dual QP min 1/2 l^T S l + q^T l, l >= 0,
-// solved here by the active-set method of Lawson & Hanson (1974, Ch. 23),
-// warm-started from the previous solve's active set. Its entries of A^-1
+// definite for contacts at distinct particles or with independent normals,
+// so the LCP has one solution, which block principal pivoting (Judice &
+// Pires 1994) finds, warm-started from the previous solve's active set. Its entries of A^-1
 // come from one solve per particle that ever meets a plane, kept for as long
 // as the factor is (reset() when it changes).
 //
@@ -382,9 +382,9 @@ class ImplicitContacts {
       if (passive_[a]) passive_rows_.push_back(rows_[a]), passive_index_.push_back(a);
   }
 
-  /// The LCP over the contacts' rows (Lawson & Hanson's active-set loop on
-  /// the dual QP, tangent rows always passive); sets each contact's normal
-  /// and sticking forces. X: the solution for the forces now in B.
+  /// The LCP over the contacts' rows (block principal pivoting; the sticking
+  /// rows along the tangents are free and always passive); sets each
+  /// contact's normal and sticking forces. X: the solution for the forces now in B.
   Status solve_lcp(const double* X, double tol) {
     rows_.clear();
     for (std::size_t c = 0; c < contacts_.size(); ++c) {
@@ -411,51 +411,42 @@ class ImplicitContacts {
     lambda_.assign(m, 0.0);
     trial_.assign(m, 0.0);
     passive_.assign(m, 0);
-    for (std::size_t a = 0; a < m; ++a) passive_[a] = rows_[a].axis != 0 || contacts_[rows_[a].contact].applied_n > 0 || contacts_[rows_[a].contact].warm;
-    if (!solve_passive()) return Status::numerical_issue("implicit contact: the contacts' Delassus matrix is not positive definite");
-    bool feasible = true;
-    for (std::size_t a = 0; a < m; ++a) feasible = feasible && (rows_[a].axis != 0 || !passive_[a] || trial_[a] > 0);
-    if (feasible) {
-      lambda_ = trial_;
-    } else {  // cold start: only the free rows
-      for (std::size_t a = 0; a < m; ++a) passive_[a] = rows_[a].axis != 0;
-      if (!solve_passive()) return Status::numerical_issue("implicit contact: the contacts' Delassus matrix is not positive definite");
-      lambda_ = trial_;
-    }
+    // warm start: the free rows and the normals that pushed last time
+    for (std::size_t a = 0; a < m; ++a)
+      passive_[a] = rows_[a].axis != 0 || contacts_[rows_[a].contact].applied_n > 0 || contacts_[rows_[a].contact].warm;
+    // Block principal pivoting (Judice & Pires 1994): solve on the passive
+    // rows, then move every infeasible row across at once (a passive normal
+    // that would pull, an inactive one with a negative gap); when that stops
+    // reducing the infeasible count, move only the last one (Murty's rule,
+    // finite for the positive definite S).
     const double force_tol = 1e-14;
-    for (std::size_t outer = 0; outer < 3 * m + 10; ++outer) {
-      // the gaps g = q + S lambda; the most negative outside P joins P
-      std::size_t join = m;
-      double worst = -tol;
+    std::size_t best = m + 1;
+    int backup = 3;
+    for (std::size_t pivot = 0; pivot < 10 * m + 20; ++pivot) {
+      if (!solve_passive()) return Status::numerical_issue("implicit contact: the contacts' Delassus matrix is not positive definite");
+      join_.clear();
       for (std::size_t a = 0; a < m; ++a) {
-        if (passive_[a]) continue;
+        if (rows_[a].axis != 0) continue;  // free rows stay
+        if (passive_[a]) {
+          if (trial_[a] < -force_tol) join_.push_back(a);
+          continue;
+        }
         double g = q_[a];
         for (std::size_t b = 0; b < m; ++b)
-          if (lambda_[b] != 0) g += delassus(rows_[a], rows_[b]) * lambda_[b];
-        if (g < worst) worst = g, join = a;
+          if (trial_[b] != 0) g += delassus(rows_[a], rows_[b]) * trial_[b];
+        if (g < -tol) join_.push_back(a);
       }
-      if (join == m) break;
-      passive_[join] = 1;
-      for (std::size_t inner = 0; inner <= m; ++inner) {
-        if (!solve_passive()) return Status::numerical_issue("implicit contact: the contacts' Delassus matrix is not positive definite");
-        double alpha = 1;
-        bool ok = true;
-        for (std::size_t a = 0; a < m; ++a)
-          if (passive_[a] && rows_[a].axis == 0 && trial_[a] <= force_tol) {
-            ok = false;
-            const double den = lambda_[a] - trial_[a];
-            if (den > 0) alpha = std::min(alpha, lambda_[a] / den);
-          }
-        if (ok) {
-          lambda_ = trial_;
-          break;
-        }
-        for (std::size_t a = 0; a < m; ++a) {
-          lambda_[a] += alpha * (trial_[a] - lambda_[a]);
-          if (passive_[a] && rows_[a].axis == 0 && lambda_[a] <= force_tol) passive_[a] = 0, lambda_[a] = 0;
-        }
+      if (join_.empty()) break;
+      if (join_.size() < best) {
+        best = join_.size(), backup = 3;
+      } else if (backup > 0) {
+        --backup;
+      } else {
+        join_.erase(join_.begin(), join_.end() - 1);
       }
+      for (const std::size_t a : join_) passive_[a] = !passive_[a];
     }
+    for (std::size_t a = 0; a < m; ++a) lambda_[a] = rows_[a].axis != 0 ? trial_[a] : std::max(0.0, trial_[a]);
     for (Contact& c : contacts_) c.force_n = 0;
     for (std::size_t a = 0; a < m; ++a) {
       Contact& c = contacts_[rows_[a].contact];
@@ -483,7 +474,7 @@ class ImplicitContacts {
   std::vector<double> unit_, column_;  // n: e_i and A^-1 e_i
   std::vector<Contact> contacts_;
   std::vector<Row> rows_, passive_rows_, factored_;
-  std::vector<std::size_t> passive_index_;
+  std::vector<std::size_t> passive_index_, join_;
   bool factored_ok_ = false;
   std::vector<double> lambda_, applied_, q_, trial_, factor_, rhs_;
   std::vector<unsigned char> passive_;
