@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Builds bench/compare/old_vs_new.cpp against the headers of an older revision
+# and of this checkout with the same flags, then runs them interleaved
+# (5 rounds); compare the medians of each column.
+# Usage: bench/compare/old_vs_new.sh OLD_REV [ROUNDS]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+old=${1:?usage: bench/compare/old_vs_new.sh OLD_REV [ROUNDS]}
+rounds=${2:-5}
+work=$(mktemp -d)
+trap 'git worktree remove --force "$work/old" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
+git worktree add --detach "$work/old" "$old" >/dev/null
+flags="-std=c++17 -O3 -DNDEBUG -march=native -fopenmp -I/usr/include/eigen3 -I/usr/include/suitesparse"
+g++ $flags -I"$work/old/include" bench/compare/old_vs_new.cpp -o "$work/old_bin" -lcholmod
+g++ $flags -Iinclude bench/compare/old_vs_new.cpp -o "$work/new_bin" -lcholmod
+for _ in $(seq "$rounds"); do
+  "$work/old_bin" old
+  "$work/new_bin" new
+done
