@@ -1,7 +1,9 @@
 // Shape matching: explicit cost per particle, implicit scaling, accuracy vs
-// cost, stability map, energy vs dt, cantilever consistency. CSVs in --out;
+// cost, stability map, implicit contact, energy vs dt, cantilever
+// consistency. CSVs in --out;
 // charts by bench/plot_shape_matching.py.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -288,6 +290,106 @@ void stability_map(const bench::Args& a) {
 }
 
 // ---------------------------------------------------------------------------
+// Implicit contact: boxes dropped on the ground rest there in shape at every
+// dt; Coulomb friction on a slope; what contact costs a step against the same
+// box in free flight, in the same run.
+void lattice_sim(SM& s, int n, double lift, const ShapeMatchingOptions& o) {
+  Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(n, n, n), 0.1);
+  X.col(1).array() += lift - X.col(1).minCoeff();
+  if (!s.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok()) {
+    std::fprintf(stderr, "compute_lattice failed: %s\n", s.info().to_string().c_str());
+    std::exit(1);
+  }
+}
+
+double pairwise_error(const Eigen::MatrixXd& X, const Eigen::MatrixXd& X0) {
+  double e = 0;
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    for (Eigen::Index j = i + 1; j < X.rows(); ++j) {
+      const double d0 = (X0.row(i) - X0.row(j)).norm();
+      e = std::max(e, std::abs((X.row(i) - X.row(j)).norm() - d0) / d0);
+    }
+  return e;
+}
+
+void contact(const bench::Args& a) {
+  ShapeMatchingOptions base;
+  base.integrator = ShapeMatchingIntegrator::Implicit;
+  base.damping = 1;
+  base.threads = 1;
+  bench::Csv csv(a.out + "/sm_contact.csv", "box,stiffness,dt,height_ratio,shape_error,final_vmax,lowest,ms_per_step");
+  std::printf("\n[implicit contact] n^3 box dropped from 1 m on the ground, 10 s, damping 1/s, no friction, "
+              "default iterations\n");
+  for (int n : a.quick() ? std::vector<int>{4, 6} : std::vector<int>{4, 6, 8})
+    for (double k : {1e3, 1e5, 1e6, 1e7})
+      for (double inv : {10.0, 30.0, 60.0, 240.0}) {
+        ShapeMatchingOptions o = base;
+        o.stiffness = k;
+        o.ground = true;
+        SM s;
+        lattice_sim(s, n, 1.0, o);
+        const Eigen::MatrixXd X0 = s.rest_positions();
+        const int steps = static_cast<int>(10 * inv);
+        const auto t0 = bench::Clock::now();
+        for (int t = 0; t < steps; ++t) s.step(1 / inv);
+        const double ms = 1e3 * bench::seconds_since(t0) / steps;
+        const Eigen::MatrixXd& X = s.positions();
+        const double h = (X.col(1).maxCoeff() - X.col(1).minCoeff()) / (X0.col(1).maxCoeff() - X0.col(1).minCoeff());
+        const double err = pairwise_error(X, X0), vmax = s.velocities().rowwise().norm().maxCoeff();
+        std::printf("  %d^3 k=%-5g dt=1/%-3.0f height %.4f shape error %.4f%% vmax %.2g m/s lowest %.2g m  %.2f ms/step\n", n, k,
+                    inv, h, 100 * err, vmax, X.col(1).minCoeff(), ms);
+        csv.row(n, k, 1 / inv, h, err, vmax, X.col(1).minCoeff(), ms);
+      }
+
+  std::printf("\n[implicit contact] 4^3 box at rest on a 20 degree slope, k = 1e6, dt = 1/60, 2 s: distance down the slope\n");
+  bench::Csv slope(a.out + "/sm_contact_slope.csv", "mu,moved,coulomb");
+  const double angle = 20 * M_PI / 180, dt = 1.0 / 60;
+  const int steps = 120;
+  for (double mu : {0.0, 0.2, 0.5}) {
+    ShapeMatchingOptions o = base;
+    o.stiffness = 1e6;
+    o.damping = 0;
+    o.friction = mu;
+    deform::ShapeMatchingContactPlane plane;
+    plane.normal = {{-std::sin(angle), std::cos(angle), 0.0}};
+    o.planes.push_back(plane);
+    Eigen::Matrix3d R;
+    R << std::cos(angle), -std::sin(angle), 0, std::sin(angle), std::cos(angle), 0, 0, 0, 1;
+    Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(4, 4, 4), 0.1) * R.transpose();
+    SM s;
+    if (!s.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok()) std::exit(1);
+    const Eigen::Vector3d start = X.colwise().mean();
+    for (int t = 0; t < steps; ++t) s.step(dt);
+    const Eigen::Vector3d down(-std::cos(angle), -std::sin(angle), 0);
+    const double moved = (Eigen::Vector3d(s.positions().colwise().mean()) - start).dot(down);
+    // rigid block under Coulomb's law, implicit Euler: c dt^2 n (n + 1) / 2
+    const double c = mu >= std::tan(angle) ? 0.0 : 9.81 * (std::sin(angle) - mu * std::cos(angle));
+    const double coulomb = c * dt * dt * steps * (steps + 1) / 2;
+    std::printf("  mu %.1f: moved %.5f m, rigid Coulomb %.5f m\n", mu, moved, coulomb);
+    slope.row(mu, moved, coulomb);
+  }
+
+  std::printf("\n[implicit contact] cost: resting on the ground against free flight, same box, same run "
+              "(k = 1e5, dt = 1/60, medians of 30 steps)\n");
+  bench::Csv cost(a.out + "/sm_contact_cost.csv", "box,particles,contacts,free_flight_ms,resting_ms,ratio");
+  for (int n : a.quick() ? std::vector<int>{12} : std::vector<int>{12, 20}) {
+    ShapeMatchingOptions o = base;
+    o.stiffness = 1e5;
+    SM flying, resting;
+    lattice_sim(flying, n, 1.0, o);
+    o.ground = true;
+    lattice_sim(resting, n, 0.0, o);
+    for (int t = 0; t < 60; ++t) resting.step(dt);  // settle on the ground
+    const double t_fly = bench::median_time(30, [&] { flying.step(dt); });
+    int contacts = 0;
+    const double t_rest = bench::median_time(30, [&] { contacts = resting.step(dt).contacts; });
+    std::printf("  %d^3 (%d particles, %d contacts): free flight %.2f ms, resting %.2f ms a step (%.2fx)\n", n, n * n * n,
+                contacts, 1e3 * t_fly, 1e3 * t_rest, t_rest / t_fly);
+    cost.row(n, n * n * n, contacts, 1e3 * t_fly, 1e3 * t_rest, t_rest / t_fly);
+  }
+}
+
+// ---------------------------------------------------------------------------
 void energy_vs_dt(const bench::Args& a) {
   const double k = 1e3;
   Body b = lattice_body(5, 5, 5, 0.1, 1);
@@ -373,5 +475,6 @@ int main(int argc, char** argv) {
   if (a.runs("energy")) energy_vs_dt(a);
   if (a.runs("cantilever")) cantilever(a);
   if (a.runs("stability")) stability_map(a);
+  if (a.runs("contact")) contact(a);
   return 0;
 }

@@ -125,17 +125,3 @@ TEST_CASE("implicit contacts with Coulomb friction reach the Coulomb fixed point
     CHECK(sticking + sliding >= 3);
   }
 }
-
-TEST_CASE("dense Cholesky solves an SPD system") {
-  double a[9] = {4, 2, 0.4, 2, 5, 1, 0.4, 1, 3};
-  const Eigen::Matrix3d A = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(a);
-  double b[3] = {1, -2, 0.5};
-  const Eigen::Vector3d rhs(b[0], b[1], b[2]);
-  REQUIRE(deform::detail::dense_cholesky(a, 3));
-  deform::detail::dense_cholesky_solve(a, 3, b);
-  CHECK((A * Eigen::Vector3d(b[0], b[1], b[2]) - rhs).norm() <= 1e-12);
-  double singular[4] = {1, 1, 1, 1};
-  double negative[4] = {-1, 0, 0, 1};
-  CHECK(deform::detail::dense_cholesky(singular, 2) == false);
-  CHECK(deform::detail::dense_cholesky(negative, 2) == false);
-}

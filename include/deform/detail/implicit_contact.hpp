@@ -23,6 +23,8 @@
 // 2014, Sec. 4, with the constraint set of their Eq. 8 made a half-space).
 #pragma once
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -33,38 +35,6 @@
 
 namespace deform {
 namespace detail {
-
-/// In-place Cholesky of the m by m row-major SPD matrix a (lower triangle
-/// read and overwritten by L); false when a pivot is not positive.
-inline bool dense_cholesky(double* a, int m) {
-  for (int j = 0; j < m; ++j) {
-    double d = a[j * m + j];
-    for (int k = 0; k < j; ++k) d -= a[j * m + k] * a[j * m + k];
-    if (!(d > 0)) return false;
-    d = std::sqrt(d);
-    a[j * m + j] = d;
-    for (int i = j + 1; i < m; ++i) {
-      double s = a[i * m + j];
-      for (int k = 0; k < j; ++k) s -= a[i * m + k] * a[j * m + k];
-      a[i * m + j] = s / d;
-    }
-  }
-  return true;
-}
-
-/// Solves L L^T x = b in place (b becomes x), L from dense_cholesky.
-inline void dense_cholesky_solve(const double* l, int m, double* b) {
-  for (int i = 0; i < m; ++i) {
-    double s = b[i];
-    for (int k = 0; k < i; ++k) s -= l[i * m + k] * b[k];
-    b[i] = s / l[i * m + i];
-  }
-  for (int i = m - 1; i >= 0; --i) {
-    double s = b[i];
-    for (int k = i + 1; k < m; ++k) s -= l[k * m + i] * b[k];
-    b[i] = s / l[i * m + i];
-  }
-}
 
 /// Contact half-spaces n . x >= d in the coordinates of the solve.
 template <int Dim>
@@ -123,16 +93,8 @@ class ImplicitContacts {
     column_.assign(static_cast<std::size_t>(n), 0.0);
   }
 
-  /// Particles whose entries of A^-1 are kept.
-  int known_particles() const noexcept { return static_cast<int>(particles_.size()); }
   /// Contacts with a positive normal force after the last enforce().
   int active_contacts() const noexcept { return static_cast<int>(contacts_.size()); }
-  /// Of those, the ones sliding.
-  int sliding_contacts() const noexcept {
-    int k = 0;
-    for (const Contact& c : contacts_) k += c.sliding;
-    return k;
-  }
   /// Largest penetration (d - n . x > 0) left after the last enforce().
   double residual_penetration() const noexcept { return residual_; }
 
@@ -151,8 +113,7 @@ class ImplicitContacts {
     planes_ = &planes;
     anchor_ = anchor;
     mu_rows_ = mu > 0;
-    for (Contact& c : contacts_) c.force_n = 0, c.applied_n = 0, c.applied_t.fill(0.0);
-    for (std::size_t c = 0; c < contacts_.size(); ++c) contacts_[c].sliding = contacts_[c].sliding && mu > 0;
+    for (Contact& c : contacts_) c.force_n = 0, c.applied_n = 0, c.applied_t.fill(0.0), c.sliding = c.sliding && mu > 0;
     add_violated(skip, X, -tol);
     for (int round = 0; round < kMaxRounds; ++round) {
       if (Status s = know_particles(solve1); !s.ok()) return s;
@@ -347,18 +308,21 @@ class ImplicitContacts {
     return changed;
   }
 
-  /// Cholesky of S over the passive rows, reused while they are the same.
+  /// Cholesky of S over the passive rows (Eigen's in-place LLT on factor_,
+  /// which then holds L in its lower triangle), reused while they are the same.
   bool factor_passive() {
     if (passive_rows_.empty()) return true;
     if (passive_rows_ == factored_) return factored_ok_;
-    const int m = static_cast<int>(passive_rows_.size());
-    factor_.resize(static_cast<std::size_t>(m) * m);
-    for (int r = 0; r < m; ++r) {
-      for (int c = 0; c <= r; ++c) factor_[r * m + c] = delassus(passive_rows_[r], passive_rows_[c]);
-      factor_[r * m + r] = factor_[r * m + r] * (1 + kRegularise) + 1e-300;
+    const Eigen::Index m = static_cast<Eigen::Index>(passive_rows_.size());
+    factor_.resize(static_cast<std::size_t>(m * m));
+    Eigen::Map<Eigen::MatrixXd> S(factor_.data(), m, m);
+    for (Eigen::Index c = 0; c < m; ++c) {
+      for (Eigen::Index r = c; r < m; ++r) S(r, c) = delassus(passive_rows_[r], passive_rows_[c]);
+      S(c, c) = S(c, c) * (1 + kRegularise) + 1e-300;
     }
     factored_ = passive_rows_;
-    factored_ok_ = dense_cholesky(factor_.data(), m);
+    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(S);
+    factored_ok_ = llt.info() == Eigen::Success;
     return factored_ok_;
   }
 
@@ -366,12 +330,15 @@ class ImplicitContacts {
   bool solve_passive() {
     list_passive();
     if (!factor_passive()) return false;
-    const int m = static_cast<int>(passive_rows_.size());
+    const Eigen::Index m = static_cast<Eigen::Index>(passive_rows_.size());
     rhs_.resize(static_cast<std::size_t>(m));
-    for (int r = 0; r < m; ++r) rhs_[r] = -q_[passive_index_[r]];
-    dense_cholesky_solve(factor_.data(), m, rhs_.data());
+    for (Eigen::Index r = 0; r < m; ++r) rhs_[r] = -q_[passive_index_[r]];
+    const Eigen::Map<const Eigen::MatrixXd> L(factor_.data(), m, m);
+    Eigen::Map<Eigen::VectorXd> x(rhs_.data(), m);
+    L.triangularView<Eigen::Lower>().solveInPlace(x);
+    L.triangularView<Eigen::Lower>().transpose().solveInPlace(x);
     std::fill(trial_.begin(), trial_.end(), 0.0);
-    for (int r = 0; r < m; ++r) trial_[passive_index_[r]] = rhs_[r];
+    for (Eigen::Index r = 0; r < m; ++r) trial_[passive_index_[r]] = rhs_[r];
     return true;
   }
 
