@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <malloc.h>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -41,6 +42,13 @@ double median_time(int repeats, F&& f) {
 }
 
 /// Keeps a value alive so the optimizer cannot drop the computation.
+/// Heap bytes in use (glibc's mallinfo2: small blocks plus mmapped ones):
+/// the difference across a construction is what that object holds.
+inline double heap_bytes() {
+  const struct mallinfo2 m = mallinfo2();
+  return double(m.uordblks) + double(m.hblkhd);
+}
+
 template <class T>
 inline void do_not_optimize(const T& value) {
   asm volatile("" : : "g"(&value) : "memory");

@@ -463,6 +463,145 @@ void cantilever(const bench::Args& a) {
   std::printf("  largest difference: implicit %.1f%%, explicit %.1f%%\n", 100 * worst[1], 100 * worst[0]);
 }
 
+// ---------------------------------------------------------------------------
+// The global-step solvers against accuracy: a block twisted by 1 rad about
+// its vertical axis, released at rest (k = 1e5, dt = 1/30, lattice clusters
+// of half-width 1, default options but the ones swept, 1 thread). Error: the
+// largest position difference from the converged step over the step's
+// largest displacement. Explicit: one step on the same particles and
+// clusters, same run.
+Eigen::MatrixXd twisted_block(const Eigen::MatrixXd& X, double angle) {
+  Eigen::MatrixXd P = X;
+  const Eigen::RowVector3d c = X.colwise().mean();
+  const double lo = X.col(1).minCoeff(), height = X.col(1).maxCoeff() - lo;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    const double t = angle * ((X(i, 1) - lo) / height - 0.5), u = X(i, 0) - c(0), v = X(i, 2) - c(2);
+    P(i, 0) = c(0) + std::cos(t) * u - std::sin(t) * v;
+    P(i, 2) = c(2) + std::sin(t) * u + std::cos(t) * v;
+  }
+  return P;
+}
+
+void solvers(const bench::Args& a) {
+  using deform::ShapeMatchingSolver;
+  std::vector<int> sides = a.quick() ? std::vector<int>{20, 30} : std::vector<int>{20, 30, 50};
+  if (a.full()) sides.push_back(100);
+  const double dt = 1.0 / 30, k = 1e5, h = 0.02;
+  bench::Csv sweep(a.out + "/sm_solvers.csv", "particles,solver,cg_iterations,max_iterations,ms_per_step,error");
+  bench::Csv summary(a.out + "/sm_solver_summary.csv",
+                     "particles,solver,setup_ms,solver_bytes_per_particle,heap_bytes_per_particle,global_us_per_particle_iteration,"
+                     "explicit_ms,default_ms,default_error,default_vs_explicit,default_all_threads_us_per_particle,ms_to_1e-3,ms_to_1e-5");
+  std::printf("\n[solvers] twisted block, k = 1e5, dt = 1/30, w = 1, 1 thread; error = max |x - x_conv| / max displacement\n");
+  for (int side : sides) {
+    const Body b = lattice_body(side, side, side, h, 1);
+    const Eigen::MatrixXd P = twisted_block(b.X, 1.0);
+    const int n = static_cast<int>(b.X.rows());
+    const Eigen::VectorXd m = Eigen::VectorXd::Ones(n);
+    ShapeMatchingOptions base;
+    base.integrator = ShapeMatchingIntegrator::Implicit;
+    base.stiffness = k;
+    base.threads = 1;
+    const int repeats = n > 200000 ? 1 : 3;
+    // one step from the twisted state; returns its time
+    auto step = [&](SM& s, const ShapeMatchingOptions& o, Eigen::MatrixXd* out) {
+      std::vector<double> ts;
+      for (int r = 0; r < repeats; ++r) {
+        s.set_options(o);
+        s.set_positions(P);
+        s.set_velocities(Eigen::MatrixXd::Zero(n, 3));
+        const auto t0 = bench::Clock::now();
+        const auto res = s.step(dt);
+        ts.push_back(bench::seconds_since(t0));
+        if (!res.status.ok()) std::fprintf(stderr, "step failed: %s\n", res.status.to_string().c_str());
+      }
+      if (out) *out = s.positions();
+      return bench::median(ts);
+    };
+    // explicit, same particles and clusters
+    ShapeMatchingOptions e;
+    e.stiffness = alpha_for(k, dt);
+    e.threads = 1;
+    SM se;
+    se.compute_lattice(b.X, m, h, 1, e);
+    step(se, e, nullptr);
+    const double t_explicit = step(se, e, nullptr);
+    // the converged step (CG run far past the tolerance; at 27k the direct factor agrees to 1e-14)
+    SM ref_sim;
+    ShapeMatchingOptions conv = base;
+    conv.solver = ShapeMatchingSolver::ConjugateGradient;
+    conv.max_iterations = 3000;
+    conv.tolerance = n > 200000 ? 1e-9 : 1e-12;
+    conv.cg_iterations = n > 200000 ? 20 : 40;
+    ref_sim.compute_lattice(b.X, m, h, 1, conv);
+    Eigen::MatrixXd ref;
+    {
+      ref_sim.set_positions(P);
+      ref_sim.set_velocities(Eigen::MatrixXd::Zero(n, 3));
+      ref_sim.step(dt);
+      ref = ref_sim.positions();
+    }
+    const double disp = (ref - P).rowwise().norm().maxCoeff();
+    auto error = [&](const Eigen::MatrixXd& x) { return (x - ref).rowwise().norm().maxCoeff() / disp; };
+    std::printf("  %d particles: explicit step %.2f ms\n", n, 1e3 * t_explicit);
+    struct Variant {
+      const char* name;
+      ShapeMatchingSolver solver;
+      int cg;
+      bool chebyshev;
+    };
+    std::vector<Variant> variants = {{"cg2", ShapeMatchingSolver::ConjugateGradient, 2, false},
+                                     {"cg4", ShapeMatchingSolver::ConjugateGradient, 4, false},
+                                     {"cg8", ShapeMatchingSolver::ConjugateGradient, 8, false},
+                                     {"cg4_chebyshev", ShapeMatchingSolver::ConjugateGradient, 4, true}};
+    if (n <= 30000) variants.insert(variants.begin(), Variant{"direct", ShapeMatchingSolver::Direct, 1, false});
+    for (const Variant& v : variants) {
+      ShapeMatchingOptions o = base;
+      o.solver = v.solver;
+      o.cg_iterations = v.cg;
+      if (v.chebyshev) o.acceleration = deform::ShapeMatchingAcceleration::Chebyshev, o.chebyshev_rho = 0.8, o.chebyshev_delay = 3;
+      const double heap0 = bench::heap_bytes();
+      SM s;
+      s.compute_lattice(b.X, m, h, 1, o);
+      const auto t0 = bench::Clock::now();
+      s.prefactor(dt);
+      const double setup = bench::seconds_since(t0);
+      Eigen::MatrixXd x;
+      const double t_default = step(s, o, &x);  // default max_iterations and tolerance
+      const double heap = (bench::heap_bytes() - heap0 - double(x.size()) * sizeof(double)) / n;  // the whole simulation
+      const double err_default = error(x);
+      ShapeMatchingOptions all_threads = o;
+      all_threads.threads = 0;  // the library's default: every core
+      const double t_default_mt = step(s, all_threads, nullptr);
+      double to3 = -1, to5 = -1, per_cg = 0;
+      ShapeMatchingOptions sw = o;
+      sw.tolerance = 0;
+      for (int it : {3, 5, 8, 12, 16, 24, 32, 48, 64}) {
+        if (to5 > 0) break;
+        sw.max_iterations = it;
+        const double t = step(s, sw, &x), err = error(x);
+        sweep.row(n, v.name, v.cg, it, 1e3 * t, err);
+        if (err <= 1e-3 && to3 < 0) to3 = t;
+        if (err <= 1e-5 && to5 < 0) to5 = t;
+      }
+      if (v.solver == ShapeMatchingSolver::ConjugateGradient && !v.chebyshev) {
+        // the global step alone: extra CG iterations at a fixed outer count
+        ShapeMatchingOptions c1 = sw, c9 = sw;
+        c1.max_iterations = c9.max_iterations = 3;
+        c1.cg_iterations = 1, c9.cg_iterations = 9;
+        per_cg = (step(s, c9, nullptr) - step(s, c1, nullptr)) / (3 * 8);
+      }
+      const double global_us = per_cg > 0 ? 1e6 * per_cg * v.cg / n : -1;  // -1: not measured
+      std::printf("    %-14s set-up %8.1f ms, solver %6.0f B/particle (simulation %5.0f); default step %8.2f ms (%5.1fx explicit, error "
+                  "%.1e; all threads %.2f us/particle); to 1e-3 %8.2f ms, to 1e-5 %8.2f ms; global step %.3f "
+                  "us/particle-iteration\n",
+                  v.name, 1e3 * setup, s.solver_bytes() / n, heap, 1e3 * t_default, t_default / t_explicit, err_default,
+                  1e6 * t_default_mt / n, 1e3 * to3, 1e3 * to5, global_us);
+      summary.row(n, v.name, 1e3 * setup, s.solver_bytes() / n, heap, global_us, 1e3 * t_explicit, 1e3 * t_default, err_default,
+                  t_default / t_explicit, 1e6 * t_default_mt / n, 1e3 * to3, 1e3 * to5);
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -476,5 +615,6 @@ int main(int argc, char** argv) {
   if (a.runs("cantilever")) cantilever(a);
   if (a.runs("stability")) stability_map(a);
   if (a.runs("contact")) contact(a);
+  if (a.runs("solvers")) solvers(a);
   return 0;
 }

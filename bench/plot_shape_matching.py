@@ -169,8 +169,41 @@ def cantilever(d):
            "cantilever sag across dt and iterations", legend_size=7)
 
 
+def solvers(d):
+    """Time per implicit step to reach 1e-3 and 1e-5 of the converged step
+    against particles, one line per solver and accuracy (sm_solver_summary.csv),
+    with the explicit step of the same run."""
+    machine, rows = load(d, "sm_solver_summary.csv")
+    if not rows:
+        return
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    names = sorted({r["solver"] for r in rows}, key=lambda s: (s != "direct", s))
+    for i, name in enumerate(names):
+        color = "C%d" % i
+        sel = [r for r in rows if r["solver"] == name]
+        for key, style in (("ms_to_1e-3", "o-"), ("ms_to_1e-5", "s--")):
+            pts = [(int(r["particles"]), float(r[key])) for r in sel if float(r[key]) > 0]
+            if pts:
+                ax[0].loglog([p[0] for p in pts], [p[1] for p in pts], style, color=color,
+                             label="%s, %s" % (name, key[6:]))
+        ax[1].loglog([int(r["particles"]) for r in sel], [max(float(r["setup_ms"]), 1e-3) for r in sel], "o-",
+                     color=color, label=name)
+    ex = sorted({(int(r["particles"]), float(r["explicit_ms"])) for r in rows})
+    ax[0].loglog([p[0] for p in ex], [p[1] for p in ex], "k:", label="explicit step")
+    ax[0].loglog([p[0] for p in ex], [10 * p[1] for p in ex], "k-.", lw=0.8, label="10x explicit")
+    ax[0].set_xlabel("particles")
+    ax[0].set_ylabel("ms per step to the accuracy")
+    ax[0].set_title("twisted block, k = 1e5, dt = 1/30: accuracy against cost", fontsize=9)
+    ax[0].legend(fontsize=6)
+    ax[1].set_xlabel("particles")
+    ax[1].set_ylabel("set-up [ms]")
+    ax[1].set_title("set-up (factor, or matrix-free system)", fontsize=9)
+    ax[1].legend(fontsize=7)
+    save(fig, d, "sm_solvers.png", machine)
+
+
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if a != "--out"]
     d = args[0] if args else "."
-    for f in (stability, energy, accuracy, explicit_cost, implicit_scaling, cantilever):
+    for f in (stability, energy, accuracy, explicit_cost, implicit_scaling, cantilever, solvers):
         f(d)

@@ -48,6 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     options.planes.push_back(plane);
   }
   options.max_iterations = in.integer(1, 6);
+  options.solver = static_cast<deform::ShapeMatchingSolver>(in.byte() % 3);  // Auto, Direct, ConjugateGradient
+  options.cg_iterations = in.integer(0, 6);                                   // 0 is refused
 
   sim.compute(X, m, clusters, options);
   if (!sim.info().ok()) {

@@ -62,6 +62,22 @@ enum class ShapeMatchingAcceleration {
   Chebyshev  ///< Chebyshev semi-iterative acceleration (Wang 2015, Eq. 8-9)
 };
 
+/// How the implicit integrator solves its global step, the system
+/// A x = b with A = M / dt^2 + sum_c k_c (W_c - w_c w_c^T / W_c).
+enum class ShapeMatchingSolver {
+  /// ConjugateGradient for lattice clusters (compute_lattice with one
+  /// particle per cell) from ShapeMatchingImplicit::kConjugateGradientFrom
+  /// particles on, else Direct.
+  Auto,
+  /// CHOLMOD's sparse Cholesky factor of A, reused until k, the pins or dt
+  /// change: exact global steps; fill grows like #P^(4/3) for 3D lattices.
+  Direct,
+  /// Matrix-free A (region sums on lattices), Jacobi-preconditioned CG
+  /// warm-started from the current iterate, cg_iterations per global step:
+  /// set-up and memory linear in #P (docs/shape_matching.md#solvers).
+  ConjugateGradient
+};
+
 /// Contact half-space n . x >= offset (n need not be unit; it is normalised).
 struct ShapeMatchingContactPlane {
   std::array<double, 3> normal{{0.0, 1.0, 0.0}};  ///< default: y up
@@ -82,10 +98,13 @@ struct ShapeMatchingSystem {
   /// default empty: every cluster uses `stiffness`. Else #clusters values,
   /// each read like `stiffness`.
   std::vector<double> cluster_stiffness;
+  /// default Auto: how implicit steps solve their global step (what they
+  /// factor or build).
+  ShapeMatchingSolver solver = ShapeMatchingSolver::Auto;
 
   /// Every field above, in order: operator== compares these (the tests count
   /// the fields and fail on a mismatch).
-  auto fields() const noexcept { return std::tie(integrator, stiffness, cluster_stiffness); }
+  auto fields() const noexcept { return std::tie(integrator, stiffness, cluster_stiffness, solver); }
 };
 
 /// Equal when every field of ShapeMatchingSystem::fields() is equal.
@@ -114,6 +133,10 @@ struct ShapeMatchingOptions : ShapeMatchingSystem {
   /// default 1e-6: Implicit stops when the largest position change of an
   /// iteration is below tolerance times the rest bounding-box diagonal.
   double tolerance = 1e-6;
+  /// default 4: ConjugateGradient iterations per global step; a partial
+  /// solve, warm-started from the iterate, lowers the step's energy and
+  /// leaves the converged step where it is.
+  int cg_iterations = 4;
   ShapeMatchingAcceleration acceleration = ShapeMatchingAcceleration::None;  ///< default None
   double chebyshev_rho = 0.95;  ///< default 0.95: spectral radius estimate, in (0, 1)
   int chebyshev_delay = 5;      ///< default 5: plain iterations before Chebyshev starts
@@ -140,6 +163,10 @@ struct ShapeMatchingStepResult {
   double residual = 0;  ///< Implicit: last position change / rest diagonal
   int awake_particles = 0;  ///< particles integrated this step (sleeping off: all)
   int contacts = 0;  ///< Implicit: particle-plane contacts pushing at the end of the step
+  /// Implicit: the solver of the global steps (Direct or ConjugateGradient);
+  /// Explicit: Auto.
+  ShapeMatchingSolver solver = ShapeMatchingSolver::Auto;
+  int cg_iterations = 0;  ///< Implicit with ConjugateGradient: CG iterations of the step, all global steps
 };
 
 /// Names before the module prefix (docs/migration.md); kept for one release.

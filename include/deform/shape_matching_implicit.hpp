@@ -13,8 +13,10 @@
 #include <vector>
 
 #include "deform/detail/cholmod.hpp"
+#include "deform/detail/conjugate_gradient.hpp"
 #include "deform/detail/guard.hpp"
 #include "deform/detail/implicit_contact.hpp"
+#include "deform/detail/implicit_matrix_free.hpp"
 #include "deform/detail/parallel.hpp"
 #include "deform/shape_matching.hpp"
 #include "deform/status.hpp"
@@ -35,7 +37,21 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using typename Base::Vec;
   using Base::num_clusters;
 
-  /// Factors the implicit system for dt now (otherwise the first step does).
+  /// Auto picks ConjugateGradient for lattice clusters from this many
+  /// particles on: below it the direct factor's set-up is small and its
+  /// exact global steps cost less than the CG iterations (docs/shape_matching.md#solvers).
+  static constexpr int kConjugateGradientFrom = 4096;
+
+  /// The solver implicit steps use with the current options: Direct or
+  /// ConjugateGradient (what Auto resolves to).
+  ShapeMatchingSolver solver_in_use() const noexcept {
+    if (opt_.solver != ShapeMatchingSolver::Auto) return opt_.solver;
+    return lattice_.enabled() && n_ >= kConjugateGradientFrom ? ShapeMatchingSolver::ConjugateGradient
+                                                              : ShapeMatchingSolver::Direct;
+  }
+
+  /// Factors (Direct) or builds (ConjugateGradient) the implicit system for
+  /// dt now (otherwise the first step does).
   Status prefactor(double dt) noexcept {
     return detail::guarded([&] {
       if (!this->initialized_) return Status::not_initialized("ShapeMatching: prefactor before compute");
@@ -48,6 +64,14 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   int factorizations() const noexcept { return llt_.factorizations(); }
   /// Nonzeros of the implicit factor L (0 before the first factorization).
   double factor_nonzeros() const noexcept { return llt_.factorizations() > 0 ? llt_.factor_nonzeros() : 0.0; }
+  /// Bytes held by the global step's solver: the factor (8 bytes a
+  /// nonzero) and the assembled matrices, or the matrix-free system and the
+  /// CG workspace.
+  double solver_bytes() const noexcept {
+    if (built_ == ShapeMatchingSolver::ConjugateGradient) return double(system_.memory_bytes() + cg_.memory_bytes());
+    const double sparse = 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
+    return factor_nonzeros() * 12.0 + sparse;
+  }
 
  private:
   using Base::cluster_k;
@@ -155,6 +179,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   }
 
   Status ensure_factor(double dt) {
+    if (solver_in_use() == ShapeMatchingSolver::ConjugateGradient) return ensure_matrix_free(dt);
+    if (built_ != ShapeMatchingSolver::Direct) factor_dirty_ = true;
     if (matrix_dirty_) assemble_stiffness(), factor_dirty_ = true;
     if (!factor_dirty_ && dt == factor_dt_ && llt_.ready()) return Status::Ok();
     const double inv_h2 = 1.0 / (dt * dt);
@@ -179,14 +205,66 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
       factor_dirty_ = true;
       return s;
     }
+    built_ = ShapeMatchingSolver::Direct;
+    system_changed(dt);
+    return Status::Ok();
+  }
+
+  /// The matrix-free system for dt and the CG workspace: linear in #P, no
+  /// assembly, no factor.
+  Status ensure_matrix_free(double dt) {
+    if (!factor_dirty_ && dt == factor_dt_ && built_ == ShapeMatchingSolver::ConjugateGradient) return Status::Ok();
+    detail::ClusterLists lists;
+    lists.clusters = num_clusters();
+    lists.offset = offset_.data();
+    lists.member = member_.data();
+    lists.pinc_offset = pinc_offset_.data();
+    lists.pinc = pinc_.data();
+    lists.inc_cluster = inc_cluster_.data();
+    system_.build(n_, lists, w_.data(), mass_.data(), [&](int c) { return cluster_k(c); }, pinned_.data(), 1.0 / (dt * dt),
+                  &lattice_, threads_);
+    cg_.resize(n_);
+    built_ = ShapeMatchingSolver::ConjugateGradient;
+    system_changed(dt);
+    return Status::Ok();
+  }
+
+  // What every new system (factor or matrix-free) resets.
+  void system_changed(double dt) {
     factor_dt_ = dt;
     factor_dirty_ = false;
-    contacts_.reset(n_);  // its entries of A^-1 belong to the old factor
+    contacts_.reset(n_);  // its entries of A^-1 belong to the old system
     B_.resize(n_, Dim);
     X_.resize(n_, Dim);
     anchor_.resize(n_, Dim);
     npinned_ = 0;
     for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0;
+  }
+
+  /// Moves X_ by the translation that minimises the step's quadratic along
+  /// it: t = sum_i r_i / sum_i (m_i / dt^2), r the CG residual. A translation
+  /// leaves the cluster terms alone (K 1 = 0), so this is exact line search
+  /// along the rigid shift, and after it sum_i m_i x_i = dt^2 sum_i b_i: the
+  /// partial solve conserves momentum like the exact one (no pins).
+  void translate_to_momentum() {
+    const double* r = cg_.residual();
+    double total_mass = 0;
+    for (int i = 0; i < n_; ++i) total_mass += double(mass_[i]);
+    const double inv_h2 = 1.0 / (factor_dt_ * factor_dt_);
+    for (int d = 0; d < Dim; ++d) {
+      double sum = 0;
+      for (int i = 0; i < n_; ++i) sum += r[std::size_t(d) * n_ + i];
+      const double t = sum / (inv_h2 * total_mass);
+      for (int i = 0; i < n_; ++i) X_(i, d) += t;
+    }
+  }
+
+  /// X = A^-1 B to the precision of the contact solves: exact (Direct) or CG
+  /// from X's values to kContactSolveTolerance (or its cap: a CG iterate
+  /// short of it is still the better point).
+  Status solve_exact(const double* b, double* x) {
+    if (built_ == ShapeMatchingSolver::Direct) return llt_.solve(b, x, Dim);
+    cg_iterations_ += cg_.solve(system_, b, x, kContactSolveIterations, kContactSolveTolerance).iterations;
     return Status::Ok();
   }
 
@@ -231,8 +309,20 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     if (half_spaces_.count() > 0)
       for (int i = 0; i < n_; ++i)
         for (int d = 0; d < Dim; ++d) anchor_(i, d) = double(x_(i, d)) - z(d);
-    auto solve_column = [&](const double* e, double* c) { return llt_.solve(e, c, 1); };
-    auto solve_all = [&](const double* b, double* x) { return llt_.solve(b, x, Dim); };
+    const bool direct = built_ == ShapeMatchingSolver::Direct;
+    cg_iterations_ = 0;
+    auto solve_column = [&](const double* e, double* c) {
+      if (direct) return llt_.solve(e, c, 1);
+      // one column through the Dim-column CG: the other columns are zero
+      column_rhs_.setZero();
+      column_rhs_.col(0) = Eigen::Map<const Eigen::VectorXd>(e, n_);
+      column_x_.setZero();
+      Status st = solve_exact(column_rhs_.data(), column_x_.data());
+      Eigen::Map<Eigen::VectorXd>(c, n_) = column_x_.col(0);
+      return st;
+    };
+    auto solve_all = [&](const double* b, double* x) { return solve_exact(b, x); };
+    if (!direct && half_spaces_.count() > 0) column_rhs_.resize(n_, Dim), column_x_.resize(n_, Dim);
     double change = 0;
     int it = 0;
     bool converged = false;
@@ -266,7 +356,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
         b *= w_[i];
         for (int d = 0; d < Dim; ++d) B_(i, d) = double(b(d)) + inv_h2 * double(mass_[i]) * (double(xp_(i, d)) - z(d));
       });
-      if (npinned_ > 0) {
+      if (direct && npinned_ > 0) {  // eliminated pins (the matrix-free product couples them itself)
         for (int j = 0; j < n_; ++j) {
           if (!pinned_[j]) continue;
           for (int p = K_.outerIndexPtr()[j]; p < K_.outerIndexPtr()[j + 1]; ++p) {
@@ -276,8 +366,15 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
           }
         }
       }
-      s = llt_.solve(B_.data(), X_.data(), Dim);
-      if (!s.ok()) return s;
+      if (direct) {
+        s = llt_.solve(B_.data(), X_.data(), Dim);
+        if (!s.ok()) return s;
+      } else {  // a partial solve from the iterate: the global step's energy only falls
+        for (int i = 0; i < n_; ++i)
+          for (int d = 0; d < Dim; ++d) X_(i, d) = double(xn_(i, d)) - z(d);
+        cg_iterations_ += cg_.solve(system_, B_.data(), X_.data(), opt_.cg_iterations, 0.0).iterations;
+        if (npinned_ == 0) translate_to_momentum();
+      }
       s = contacts_.enforce(half_spaces_, pinned_.data(), anchor_.data(), opt_.friction, touch, B_.data(), X_.data(), solve_column,
                             solve_all);
       if (!s.ok()) return s;
@@ -321,6 +418,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     r.residual = change / double(scale_);
     r.awake_particles = n_;
     r.contacts = contacts_.active_contacts();
+    r.solver = built_;
+    r.cg_iterations = cg_iterations_;
     return Status::Ok();
   }
 
@@ -338,6 +437,16 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   detail::ContactHalfSpaces<Dim> half_spaces_;  // the planes of the current step, shifted
   bool analyzed_ = false;  // A_'s pattern has been analysed by llt_
   int npinned_ = 0;
+  /// The solver whose system is built (Auto: none yet).
+  ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
+  detail::MatrixFreeSystem<Dim> system_;
+  detail::ColumnwiseCG<Dim> cg_;
+  Eigen::MatrixXd column_rhs_, column_x_;  // one column of A^-1 through the CG (contact solves)
+  int cg_iterations_ = 0;                  // CG iterations of the step in progress
+  /// Contact solves with CG: relative residual and iteration cap (their
+  /// columns enter the contact forces, so they are solved to rounding).
+  static constexpr double kContactSolveTolerance = 1e-11;
+  static constexpr int kContactSolveIterations = 5000;
 };
 
 }  // namespace deform

@@ -60,7 +60,9 @@ class BlasThreads {
 
  private:
   int saved_ = 0;      // pthreads build: its count before
+#ifdef _OPENMP
   int saved_omp_ = 0;  // OpenMP build: the calling thread's OpenMP count before
+#endif
 };
 
 }  // namespace detail

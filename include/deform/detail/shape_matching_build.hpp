@@ -45,6 +45,7 @@ Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& 
       return Status::invalid_input("plane " + std::to_string(p) + " has a zero or non-finite normal/offset");
   }
   if (o.max_iterations < 1) return Status::invalid_input("max_iterations must be >= 1");
+  if (o.cg_iterations < 1) return Status::invalid_input("cg_iterations must be >= 1");
   if (!(o.tolerance >= 0)) return Status::invalid_input("tolerance must be >= 0");
   if (o.acceleration == ShapeMatchingAcceleration::Chebyshev && !(o.chebyshev_rho > 0 && o.chebyshev_rho < 1))
     return Status::invalid_input("chebyshev_rho must be in (0, 1)");

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -46,7 +47,25 @@ class LatticeSums {
     return true;
   }
 
+  /// The grid, cells and half-width of `other` (built), with room for
+  /// `channels` values per cell (one of Dim, Dim^2 + Dim, Dim^2 + Dim + 1):
+  /// the same region sums in another precision.
+  template <class OtherScalar>
+  void mirror(const LatticeSums<OtherScalar, Dim>& other, int channels) {
+    enabled_ = other.enabled_;
+    w_ = other.w_;
+    cells_ = other.cells_;
+    dims_ = other.dims_;
+    cell_ = other.cell_;
+    a_.assign(static_cast<size_t>(cells_) * channels, Scalar(0));
+    b_.assign(a_.size(), Scalar(0));
+  }
+
   bool enabled() const noexcept { return enabled_; }
+  /// Bytes held by the grid and the cell map.
+  std::size_t memory_bytes() const noexcept {
+    return sizeof(Scalar) * (a_.size() + b_.size()) + sizeof(int) * cell_.size();
+  }
   int cell(int i) const noexcept { return cell_[static_cast<size_t>(i)]; }
 
   /// Zeroed input grid with `channels` values per cell; fill the occupied
@@ -70,6 +89,7 @@ class LatticeSums {
   // out[i] = sum of in[k] for |k - i| <= w along `axis` (clipped at the grid).
   void pass(const Scalar* in, Scalar* out, int axis, int ch) const {
     switch (ch) {  // compile-time channel counts vectorize the inner loops
+      case Dim: return pass_n<Dim>(in, out, axis);
       case Dim * Dim + Dim: return pass_n<Dim * Dim + Dim>(in, out, axis);
       case Dim * Dim + Dim + 1: return pass_n<Dim * Dim + Dim + 1>(in, out, axis);
       default: return;
@@ -101,6 +121,9 @@ class LatticeSums {
         }
       }
   }
+
+  template <class, int>
+  friend class LatticeSums;
 
   bool enabled_ = false;
   int w_ = 0, cells_ = 0;

@@ -1,0 +1,225 @@
+// The implicit integrator's two global-step solvers: the matrix-free
+// conjugate gradients (ShapeMatchingSolver::ConjugateGradient) and the
+// direct factor converge to the same step (in double to 1e-8 of the
+// diagonal, in float to 1e-4), on lattices (region sums) and on cluster
+// lists, with pins and in contact; a partial CG solve never raises the
+// step's energy; free flight keeps its momentum; Auto picks CG for large
+// lattices and the step reports the solver it used.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "deform/clusters.hpp"
+#include "deform/shape_matching_implicit.hpp"
+
+namespace {
+
+using deform::ShapeMatchingSolver;
+constexpr double kSpacing = 0.1;
+
+/// An n^3 lattice block twisted by `angle` radians about y from bottom to top.
+Eigen::MatrixXd twisted(int n, double angle, Eigen::MatrixXd* rest = nullptr) {
+  const Eigen::MatrixXd x = deform::lattice_points<3>(Eigen::Vector3i(n, n, n), kSpacing);
+  if (rest) *rest = x;
+  Eigen::MatrixXd p = x;
+  const Eigen::RowVector3d c = x.colwise().mean();
+  const double height = kSpacing * (n - 1);
+  for (Eigen::Index i = 0; i < x.rows(); ++i) {
+    const double a = angle * (x(i, 1) / height - 0.5), u = x(i, 0) - c(0), v = x(i, 2) - c(2);
+    p(i, 0) = c(0) + std::cos(a) * u - std::sin(a) * v;
+    p(i, 2) = c(2) + std::sin(a) * u + std::cos(a) * v;
+  }
+  return p;
+}
+
+deform::ShapeMatchingOptions converged(ShapeMatchingSolver solver) {
+  deform::ShapeMatchingOptions o;
+  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
+  o.stiffness = 1e5;
+  o.threads = 1;
+  o.solver = solver;
+  o.max_iterations = 3000;
+  o.tolerance = 1e-13;
+  o.cg_iterations = 40;
+  return o;
+}
+
+enum class Clusters { Lattice, Lists };
+
+/// One implicit step of the twisted block from rest velocities.
+template <class Scalar>
+Eigen::MatrixXd one_step(const deform::ShapeMatchingOptions& o, Clusters kind, int n, bool pins,
+                         deform::ShapeMatchingStepResult* result = nullptr) {
+  Eigen::MatrixXd rest;
+  const Eigen::MatrixXd start = twisted(n, 1.0, &rest);
+  deform::ShapeMatchingImplicit<Scalar, 3> sim;
+  const Eigen::VectorXd m = Eigen::VectorXd::LinSpaced(rest.rows(), 1.0, 2.0);  // unequal masses
+  if (kind == Clusters::Lattice) {
+    REQUIRE(sim.compute_lattice(rest, m, kSpacing, 1, o).info().ok());
+  } else {
+    std::vector<std::vector<int>> clusters;
+    REQUIRE(deform::lattice_clusters(rest, kSpacing, 1, clusters).ok());
+    REQUIRE(sim.compute(rest, m, clusters, o).info().ok());
+  }
+  REQUIRE(sim.set_positions(start).ok());
+  if (pins)
+    for (int i = 0; i < n * n; i += 3) REQUIRE(sim.pin(i, start.row(i).transpose().template cast<Scalar>()).ok());
+  const auto r = sim.step(1.0 / 30);
+  REQUIRE(r.status.ok());
+  CHECK(r.solver == o.solver);
+  if (result) *result = r;
+  return sim.positions().template cast<double>();
+}
+
+double diagonal(int n) { return std::sqrt(3.0) * kSpacing * (n - 1); }
+
+}  // namespace
+
+TEST_CASE("CG and the direct factor converge to the same implicit step in double", "[shape_matching_implicit]") {
+  const int n = 7;
+  for (Clusters kind : {Clusters::Lattice, Clusters::Lists})
+    for (bool pins : {false, true}) {
+      INFO((kind == Clusters::Lattice ? "lattice" : "lists") << (pins ? ", pinned bottom rows" : ""));
+      deform::ShapeMatchingStepResult rc;
+      const Eigen::MatrixXd direct = one_step<double>(converged(ShapeMatchingSolver::Direct), kind, n, pins);
+      const Eigen::MatrixXd cg = one_step<double>(converged(ShapeMatchingSolver::ConjugateGradient), kind, n, pins, &rc);
+      CHECK(rc.converged);
+      CHECK(rc.cg_iterations > 0);
+      CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-8 * diagonal(n));
+    }
+}
+
+TEST_CASE("CG and the direct factor converge to the same implicit step in float", "[shape_matching_implicit]") {
+  const int n = 6;
+  auto o = converged(ShapeMatchingSolver::Direct);
+  o.max_iterations = 300;
+  o.tolerance = 0;
+  const Eigen::MatrixXd direct = one_step<float>(o, Clusters::Lattice, n, false);
+  o.solver = ShapeMatchingSolver::ConjugateGradient;
+  const Eigen::MatrixXd cg = one_step<float>(o, Clusters::Lattice, n, false);
+  CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-4 * diagonal(n));
+}
+
+TEST_CASE("a partial CG solve never raises the step's incremental potential", "[shape_matching_implicit]") {
+  const int n = 6;
+  const double dt = 1.0 / 30;
+  Eigen::MatrixXd rest;
+  const Eigen::MatrixXd start = twisted(n, 1.5, &rest);
+  auto o = converged(ShapeMatchingSolver::ConjugateGradient);
+  o.gravity = {{0, 0, 0}};
+  o.tolerance = 0;
+  o.cg_iterations = 2;
+  double previous = std::numeric_limits<double>::infinity();
+  for (int iterations = 1; iterations <= 10; ++iterations) {
+    deform::ShapeMatchingImplicit<double, 3> sim;
+    o.max_iterations = iterations;
+    REQUIRE(sim.compute_lattice(rest, Eigen::VectorXd::Ones(rest.rows()), kSpacing, 1, o).info().ok());
+    REQUIRE(sim.set_positions(start).ok());
+    REQUIRE(sim.step(dt).status.ok());
+    // at rest, the prediction is the start
+    const double inertia = 0.5 / (dt * dt) * (sim.positions() - start).rowwise().squaredNorm().sum();
+    const double potential = inertia + sim.elastic_energy();
+    INFO("iterations " << iterations);
+    CHECK(potential <= previous * (1 + 1e-12));
+    previous = potential;
+  }
+}
+
+TEST_CASE("CG steps keep linear momentum in free flight", "[shape_matching_implicit]") {
+  const int n = 6;
+  Eigen::MatrixXd rest;
+  const Eigen::MatrixXd start = twisted(n, 0.8, &rest);
+  auto o = converged(ShapeMatchingSolver::ConjugateGradient);
+  o.gravity = {{0, 0, 0}};
+  o.max_iterations = 20;  // default work per step: momentum holds at every iterate, not only at convergence
+  o.cg_iterations = 4;
+  o.tolerance = 1e-6;
+  deform::ShapeMatchingImplicit<double, 3> sim;
+  REQUIRE(sim.compute_lattice(rest, Eigen::VectorXd::Ones(rest.rows()), kSpacing, 1, o).info().ok());
+  REQUIRE(sim.set_positions(start).ok());
+  Eigen::MatrixXd v(rest.rows(), 3);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) v.row(i) << 1.0 + 0.1 * std::sin(double(i)), -0.5, 0.2 * std::cos(double(i));
+  REQUIRE(sim.set_velocities(v).ok());
+  const Eigen::RowVector3d before = sim.velocities().colwise().sum();
+  for (int s = 0; s < 20; ++s) REQUIRE(sim.step(1.0 / 60).status.ok());
+  const Eigen::RowVector3d after = sim.velocities().colwise().sum();
+  CHECK((after - before).norm() <= 1e-9 * before.norm());
+}
+
+TEST_CASE("CG steps in contact rest like the direct factor's", "[shape_matching_implicit]") {
+  auto drop = [](ShapeMatchingSolver solver) {
+    const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(4, 4, 4), kSpacing);
+    Eigen::MatrixXd start = x0;
+    start.col(1).array() += 0.2;
+    auto o = converged(solver);
+    o.ground = true;
+    o.friction = 0.3;
+    o.damping = 1;
+    o.max_iterations = 500;
+    o.tolerance = 1e-12;
+    deform::ShapeMatchingImplicit<double, 3> sim;
+    REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
+    REQUIRE(sim.set_positions(start).ok());
+    Eigen::MatrixXd v = Eigen::MatrixXd::Zero(x0.rows(), 3);
+    v.col(0).setConstant(0.5);  // lands sliding
+    REQUIRE(sim.set_velocities(v).ok());
+    int contacts = 0;
+    // lands at step 11 and slides on; both solvers converge at every step
+    for (int s = 0; s < 18; ++s) {
+      const auto r = sim.step(1.0 / 60);
+      REQUIRE(r.status.ok());
+      CHECK(r.converged);
+      contacts = std::max(contacts, r.contacts);
+    }
+    CHECK(contacts >= 16);  // the bottom layer touched
+    CHECK(sim.positions().col(1).minCoeff() >= -1e-9);
+    return Eigen::MatrixXd(sim.positions());
+  };
+  const Eigen::MatrixXd direct = drop(ShapeMatchingSolver::Direct), cg = drop(ShapeMatchingSolver::ConjugateGradient);
+  CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-6 * diagonal(4));
+}
+
+TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and says so", "[shape_matching_implicit]") {
+  using Sim = deform::ShapeMatchingImplicit<double, 3>;
+  auto o = converged(ShapeMatchingSolver::Auto);
+  o.max_iterations = 2;
+  int side = 2;
+  while (side * side * side < Sim::kConjugateGradientFrom) ++side;
+  const Eigen::MatrixXd big = deform::lattice_points<3>(Eigen::Vector3i(side, side, side), kSpacing);
+  const Eigen::MatrixXd small = deform::lattice_points<3>(Eigen::Vector3i(5, 5, 5), kSpacing);
+  Sim lattice, lists, few;
+  REQUIRE(lattice.compute_lattice(big, Eigen::VectorXd::Ones(big.rows()), kSpacing, 1, o).info().ok());
+  std::vector<std::vector<int>> clusters;
+  REQUIRE(deform::lattice_clusters(big, kSpacing, 1, clusters).ok());
+  REQUIRE(lists.compute(big, Eigen::VectorXd::Ones(big.rows()), clusters, o).info().ok());
+  REQUIRE(few.compute_lattice(small, Eigen::VectorXd::Ones(small.rows()), kSpacing, 1, o).info().ok());
+  CHECK(lattice.solver_in_use() == ShapeMatchingSolver::ConjugateGradient);
+  CHECK(lists.solver_in_use() == ShapeMatchingSolver::Direct);
+  CHECK(few.solver_in_use() == ShapeMatchingSolver::Direct);
+  const auto r = lattice.step(1.0 / 60);
+  REQUIRE(r.status.ok());
+  CHECK(r.solver == ShapeMatchingSolver::ConjugateGradient);
+  CHECK(r.cg_iterations > 0);
+  CHECK(r.cg_iterations <= o.max_iterations * o.cg_iterations);
+  CHECK(lattice.factorizations() == 0);
+  CHECK(lattice.solver_bytes() < 1024.0 * big.rows());  // linear: no factor
+  const auto rf = few.step(1.0 / 60);
+  REQUIRE(rf.status.ok());
+  CHECK(rf.solver == ShapeMatchingSolver::Direct);
+  CHECK(few.factorizations() == 1);
+}
+
+TEST_CASE("a bad cg_iterations is refused and the state kept", "[shape_matching_implicit]") {
+  auto o = converged(ShapeMatchingSolver::ConjugateGradient);
+  const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(3, 3, 3), kSpacing);
+  deform::ShapeMatchingImplicit<double, 3> sim;
+  REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
+  auto bad = o;
+  bad.cg_iterations = 0;
+  const auto s = sim.set_options(bad);
+  CHECK(s.code() == deform::StatusCode::InvalidInput);
+  CHECK(s.message().find("cg_iterations") != std::string::npos);
+  CHECK(sim.options().cg_iterations == o.cg_iterations);
+}
