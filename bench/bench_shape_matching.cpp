@@ -484,8 +484,9 @@ Eigen::MatrixXd twisted_block(const Eigen::MatrixXd& X, double angle) {
 
 void solvers(const bench::Args& a) {
   using deform::ShapeMatchingSolver;
-  std::vector<int> sides = a.quick() ? std::vector<int>{20, 30} : std::vector<int>{20, 30, 50};
-  if (a.full()) sides.push_back(100);
+  // 125k and 1M only in --full (about 12 minutes on 2 cores)
+  std::vector<int> sides = a.quick() ? std::vector<int>{10, 20} : std::vector<int>{20, 30};
+  if (a.full()) sides.push_back(50), sides.push_back(100);
   const double dt = 1.0 / 30, k = 1e5, h = 0.02;
   bench::Csv sweep(a.out + "/sm_solvers.csv", "particles,solver,cg_iterations,max_iterations,ms_per_step,error");
   bench::Csv summary(a.out + "/sm_solver_summary.csv",
@@ -554,6 +555,7 @@ void solvers(const bench::Args& a) {
                                      {"cg8", ShapeMatchingSolver::ConjugateGradient, 8, false},
                                      {"cg4_chebyshev", ShapeMatchingSolver::ConjugateGradient, 4, true}};
     if (n <= 30000) variants.insert(variants.begin(), Variant{"direct", ShapeMatchingSolver::Direct, 1, false});
+    if (n > 200000) variants = {variants[variants.size() - 3], variants.back()};  // 1M: cg4 and cg4_chebyshev only
     for (const Variant& v : variants) {
       ShapeMatchingOptions o = base;
       o.solver = v.solver;

@@ -311,6 +311,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
         for (int d = 0; d < Dim; ++d) anchor_(i, d) = double(x_(i, d)) - z(d);
     const bool direct = built_ == ShapeMatchingSolver::Direct;
     cg_iterations_ = 0;
+    system_.set_threads(threads_);  // set_options() may have changed them
     auto solve_column = [&](const double* e, double* c) {
       if (direct) return llt_.solve(e, c, 1);
       // one column through the Dim-column CG: the other columns are zero

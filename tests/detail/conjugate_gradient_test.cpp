@@ -22,6 +22,7 @@ struct DenseOperator {
   int products = 0;
   const double* diagonal() const { return diag.data(); }
   const char* fixed() const { return fixed_rows.data(); }
+  int threads() const { return 1; }
   void apply(const double* x, double* y) {
     ++products;
     const Eigen::Index n = A.rows();

@@ -223,3 +223,25 @@ TEST_CASE("a bad cg_iterations is refused and the state kept", "[shape_matching_
   CHECK(s.message().find("cg_iterations") != std::string::npos);
   CHECK(sim.options().cg_iterations == o.cg_iterations);
 }
+
+TEST_CASE("CG steps on two threads agree with one thread to rounding", "[shape_matching_implicit]") {
+  // large enough that the products, the region sums and CG's sums all split
+  // (CG's own sums are chunked alike for every thread count; the batched
+  // rotation fits of the local step are not bitwise alike)
+  const int n = 26;
+  Eigen::MatrixXd rest;
+  const Eigen::MatrixXd start = twisted(n, 0.6, &rest);
+  Eigen::MatrixXd out[2];
+  for (int threads : {1, 2}) {
+    auto o = converged(ShapeMatchingSolver::ConjugateGradient);
+    o.max_iterations = 5;
+    o.cg_iterations = 4;
+    o.threads = threads;
+    deform::ShapeMatchingImplicit<double, 3> sim;
+    REQUIRE(sim.compute_lattice(rest, Eigen::VectorXd::Ones(rest.rows()), kSpacing, 1, o).info().ok());
+    REQUIRE(sim.set_positions(start).ok());
+    REQUIRE(sim.step(1.0 / 30).status.ok());
+    out[threads - 1] = sim.positions();
+  }
+  CHECK((out[0] - out[1]).cwiseAbs().maxCoeff() <= 1e-11 * diagonal(n));
+}

@@ -9,6 +9,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "deform/detail/parallel.hpp"
+
 namespace deform::detail {
 
 template <int Dim>
@@ -25,23 +27,28 @@ class ColumnwiseCG {
     n_ = n;
     const std::size_t m = static_cast<std::size_t>(n) * Dim;
     r_.assign(m, 0.0), z_.assign(m, 0.0), p_.assign(m, 0.0), q_.assign(m, 0.0);
+    partial_.assign(static_cast<std::size_t>(n / kChunk + 1), 0.0);
   }
-  std::size_t memory_bytes() const noexcept { return sizeof(double) * (r_.size() + z_.size() + p_.size() + q_.size()); }
+  std::size_t memory_bytes() const noexcept {
+    return sizeof(double) * (r_.size() + z_.size() + p_.size() + q_.size() + partial_.size());
+  }
   /// The residual b - A x of the last solve (n by Dim column-major, 0 on the
   /// fixed rows), as CG's recurrence carries it.
   const double* residual() const noexcept { return r_.data(); }
 
   /// op.apply(x, y): y = A x on the free rows, 0 on the fixed ones;
-  /// op.diagonal(), op.fixed(): A's diagonal and the fixed rows. b, x: n by
-  /// Dim column-major; x holds the starting guess on entry (the fixed rows
-  /// are set to b's) and the solution on exit. A column stops once its
-  /// preconditioned residual norm is at most rel_tol times its right-hand
-  /// side's (fixed rows excluded), the solve after max_iterations.
+  /// op.diagonal(), op.fixed(), op.threads(): A's diagonal, the fixed rows,
+  /// the threads to use. b, x: n by Dim column-major; x holds the starting
+  /// guess on entry (the fixed rows are set to b's) and the solution on
+  /// exit. A column stops once its preconditioned residual norm is at most
+  /// rel_tol times its right-hand side's (fixed rows excluded), the solve
+  /// after max_iterations. The result does not depend on the thread count.
   template <class Op>
   Outcome solve(Op& op, const double* b, double* x, int max_iterations, double rel_tol) {
     const int n = n_;
     const double* D = op.diagonal();
     const char* fixed = op.fixed();
+    threads_ = op.threads();
     for (int d = 0; d < Dim; ++d)
       for (int i = 0; i < n; ++i)
         if (fixed[i]) x[std::size_t(d) * n + i] = b[std::size_t(d) * n + i];
@@ -51,19 +58,17 @@ class ColumnwiseCG {
     Outcome out;
     out.converged = true;
     for (int d = 0; d < Dim; ++d) {
-      double bb = 0, s = 0;
-      for (int i = 0; i < n; ++i) {
-        const std::size_t k = std::size_t(d) * n + i;
-        const double r = fixed[i] ? 0.0 : b[k] - q_[k];
-        r_[k] = r;
-        z_[k] = r / D[i];
-        p_[k] = z_[k];
-        s += r * z_[k];
-        if (!fixed[i]) bb += b[k] * b[k] / D[i];
-      }
-      rz[d] = s;
+      const std::size_t o = std::size_t(d) * n;
+      rz[d] = sum_rows([&](int i) {
+        const double r = fixed[i] ? 0.0 : b[o + i] - q_[o + i];
+        r_[o + i] = r;
+        z_[o + i] = r / D[i];
+        p_[o + i] = z_[o + i];
+        return r * z_[o + i];
+      });
+      const double bb = sum_rows([&](int i) { return fixed[i] ? 0.0 : b[o + i] * b[o + i] / D[i]; });
       target[d] = rel_tol * rel_tol * bb;
-      active[d] = s > target[d];
+      active[d] = rz[d] > target[d];
       out.converged = out.converged && !active[d];
     }
     while (!out.converged && out.iterations < max_iterations) {
@@ -73,27 +78,25 @@ class ColumnwiseCG {
       for (int d = 0; d < Dim; ++d) {
         if (!active[d]) continue;
         const std::size_t o = std::size_t(d) * n;
-        double pq = 0;
-        for (int i = 0; i < n; ++i) pq += p_[o + i] * q_[o + i];
+        const double pq = sum_rows([&](int i) { return p_[o + i] * q_[o + i]; });
         if (!(pq > 0)) {  // p = 0 (exact) or A not positive on p: nothing left to gain
           active[d] = false;
           continue;
         }
         const double alpha = rz[d] / pq;
-        double s = 0;
-        for (int i = 0; i < n; ++i) {
+        const double s = sum_rows([&](int i) {
           x[o + i] += alpha * p_[o + i];
           r_[o + i] -= alpha * q_[o + i];
           z_[o + i] = r_[o + i] / D[i];
-          s += r_[o + i] * z_[o + i];
-        }
+          return r_[o + i] * z_[o + i];
+        });
         const double beta = s / rz[d];
         rz[d] = s;
         if (s <= target[d]) {
           active[d] = false;
           continue;
         }
-        for (int i = 0; i < n; ++i) p_[o + i] = z_[o + i] + beta * p_[o + i];
+        parallel_for(n, threads_, [&](int i) { p_[o + i] = z_[o + i] + beta * p_[o + i]; });
         out.converged = false;
       }
     }
@@ -101,8 +104,28 @@ class ColumnwiseCG {
   }
 
  private:
-  int n_ = 0;
-  std::vector<double> r_, z_, p_, q_;
+  // Rows per partial sum: fixed, so that the sums (and the iterates) are the
+  // same bits for every thread count.
+  static constexpr int kChunk = 4096;
+
+  /// sum of row(i) over the rows, each chunk summed in order, the chunks
+  /// in order; row(i) may also update row i.
+  template <class Row>
+  double sum_rows(Row&& row) {
+    const int chunks = (n_ + kChunk - 1) / kChunk;
+    parallel_for(chunks, threads_, [&](int c) {
+      const int e = std::min(n_, (c + 1) * kChunk);
+      double s = 0;
+      for (int i = c * kChunk; i < e; ++i) s += row(i);
+      partial_[static_cast<std::size_t>(c)] = s;
+    }, std::max(1, kCheapItems / kChunk));
+    double s = 0;
+    for (int c = 0; c < chunks; ++c) s += partial_[static_cast<std::size_t>(c)];
+    return s;
+  }
+
+  int n_ = 0, threads_ = 1;
+  std::vector<double> r_, z_, p_, q_, partial_;
 };
 
 }  // namespace deform::detail

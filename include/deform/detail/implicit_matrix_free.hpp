@@ -72,6 +72,9 @@ class MatrixFreeSystem {
   }
 
   int size() const noexcept { return n_; }
+  /// Threads of the products (as ShapeMatchingOptions::threads resolved).
+  int threads() const noexcept { return threads_; }
+  void set_threads(int threads) noexcept { threads_ = threads; }
   /// The diagonal of A (1 on pinned rows): the Jacobi preconditioner.
   const double* diagonal() const noexcept { return diag_.data(); }
   const char* fixed() const noexcept { return pinned_.data(); }
@@ -82,20 +85,25 @@ class MatrixFreeSystem {
   void apply(const double* x, double* y) {
     const int n = n_;
     if (use_lattice_) {
+      // each particle owns its cell, so the gathers and scatters split freely
       double* g = grid_.input(Dim);
-      for (int i = 0; i < n; ++i)
+      parallel_for(n, threads_, [&](int i) {
         for (int d = 0; d < Dim; ++d) g[std::size_t(grid_.cell(i)) * Dim + d] = w_[i] * x[std::size_t(d) * n + i];
-      const double* S = grid_.sum(Dim);  // sum_j w_j x_j over each region
-      for (int c = 0; c < n; ++c)
+      });
+      const double* S = grid_.sum(Dim, threads_);  // sum_j w_j x_j over each region
+      parallel_for(n, threads_, [&](int c) {
         for (int d = 0; d < Dim; ++d) centroid_[std::size_t(c) * Dim + d] = k_over_W_[c] * S[std::size_t(grid_.cell(c)) * Dim + d];
+      });
       g = grid_.input(Dim);
-      for (int c = 0; c < n; ++c)
+      parallel_for(n, threads_, [&](int c) {
         for (int d = 0; d < Dim; ++d) g[std::size_t(grid_.cell(c)) * Dim + d] = centroid_[std::size_t(c) * Dim + d];
-      const double* T = grid_.sum(Dim);  // sum_c k_c xcm_c over the regions holding each cell
-      for (int d = 0; d < Dim; ++d)
-        for (int i = 0; i < n; ++i)
+      });
+      const double* T = grid_.sum(Dim, threads_);  // sum_c k_c xcm_c over the regions holding each cell
+      parallel_for(n, threads_, [&](int i) {
+        for (int d = 0; d < Dim; ++d)
           y[std::size_t(d) * n + i] =
               pinned_[i] ? 0.0 : self_[i] * x[std::size_t(d) * n + i] - w_[i] * T[std::size_t(grid_.cell(i)) * Dim + d];
+      });
       return;
     }
     parallel_for(lists_.clusters, threads_, [&](int c) {

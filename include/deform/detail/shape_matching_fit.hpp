@@ -40,7 +40,7 @@ void ShapeMatching<Scalar, Dim>::fit_clusters(const PointMatrix& y, int n_active
         for (int k = 0; k < Dim; ++k) p[Dim + r * Dim + k] = wu(r) * x0c_(i, k);
       }
     });
-    const Scalar* S = lattice_.sum(ch);
+    const Scalar* S = lattice_.sum(ch, threads_);
     detail::parallel_for(n_active, threads_, [&](int c) {
       const Scalar* p = S + static_cast<std::ptrdiff_t>(lattice_.cell(c)) * ch;
       const Vec s1 = Eigen::Map<const Vec>(p);
@@ -158,7 +158,7 @@ const Scalar* ShapeMatching<Scalar, Dim>::lattice_goal_sums(LatticeGoalSums kind
     }
     if (with_coef) p[Dim * Dim + Dim] = a;
   }, detail::kCostlyItems);
-  return lattice_.sum(ch);
+  return lattice_.sum(ch, threads_);
 }
 
 template <class Scalar, int Dim>

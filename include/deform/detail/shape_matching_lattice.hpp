@@ -14,6 +14,8 @@
 #include <cstring>
 #include <vector>
 
+#include "deform/detail/parallel.hpp"
+
 namespace deform::detail {
 
 template <class Scalar, int Dim>
@@ -75,11 +77,13 @@ class LatticeSums {
     return a_.data();
   }
 
-  const Scalar* sum(int channels) {
+  /// threads: the lines of a pass are independent, so they split across
+  /// threads with the same result bit for bit.
+  const Scalar* sum(int channels, int threads = 1) {
     Scalar* src = a_.data();
     Scalar* dst = b_.data();
     for (int axis = 0; axis < Dim; ++axis) {
-      pass(src, dst, axis, channels);
+      pass(src, dst, axis, channels, threads);
       std::swap(src, dst);
     }
     return src;
@@ -87,24 +91,24 @@ class LatticeSums {
 
  private:
   // out[i] = sum of in[k] for |k - i| <= w along `axis` (clipped at the grid).
-  void pass(const Scalar* in, Scalar* out, int axis, int ch) const {
+  void pass(const Scalar* in, Scalar* out, int axis, int ch, int threads) const {
     switch (ch) {  // compile-time channel counts vectorize the inner loops
-      case Dim: return pass_n<Dim>(in, out, axis);
-      case Dim * Dim + Dim: return pass_n<Dim * Dim + Dim>(in, out, axis);
-      case Dim * Dim + Dim + 1: return pass_n<Dim * Dim + Dim + 1>(in, out, axis);
+      case Dim: return pass_n<Dim>(in, out, axis, threads);
+      case Dim * Dim + Dim: return pass_n<Dim * Dim + Dim>(in, out, axis, threads);
+      case Dim * Dim + Dim + 1: return pass_n<Dim * Dim + Dim + 1>(in, out, axis, threads);
       default: return;
     }
   }
   template <int CH>
-  void pass_n(const Scalar* in, Scalar* out, int axis) const {
+  void pass_n(const Scalar* in, Scalar* out, int axis, int threads) const {
     const int L = dims_[axis];
     const std::int64_t stride = (axis == 0 ? 1 : axis == 1 ? dims_[0] : std::int64_t(dims_[0]) * dims_[1]) * CH;
     const int o1 = axis == 0 ? 1 : 0, o2 = axis == 2 ? 1 : 2;
     const std::int64_t s1 = o1 == 0 ? 1 : dims_[0];
     const std::int64_t s2 = o2 == 1 ? dims_[0] : std::int64_t(dims_[0]) * dims_[1];
     const int n1 = dims_[o1], n2 = Dim == 2 && o2 == 2 ? 1 : dims_[o2];
-    for (int b = 0; b < n2; ++b)
-      for (int a = 0; a < n1; ++a) {
+    parallel_for(n1 * n2, threads, [&](int line) {
+        const int a = line % n1, b = line / n1;
         const std::int64_t base = (a * s1 + b * s2) * CH;
         const Scalar* src = in + base;
         Scalar* dst = out + base;
@@ -119,7 +123,7 @@ class LatticeSums {
           if (i - w_ >= 0)
             for (int c = 0; c < CH; ++c) acc[c] -= src[(i - w_) * stride + c];
         }
-      }
+      }, std::max(1, kCheapItems / std::max(1, L)));
   }
 
   template <class, int>
