@@ -12,6 +12,7 @@
 
 #include <cfenv>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -109,10 +110,17 @@ TEST_CASE("shape matching raises no floating-point exception when a body drops")
   V.col(1).array() += 0.5;
   std::vector<std::vector<int>> clusters;
   REQUIRE(deform::lattice_clusters(V, 0.25, 1, clusters).ok());
-  for (auto integrator : {deform::ShapeMatchingIntegrator::Explicit, deform::ShapeMatchingIntegrator::Implicit}) {
+  using deform::ShapeMatchingIntegrator;
+  using deform::ShapeMatchingSolver;
+  const std::pair<ShapeMatchingIntegrator, ShapeMatchingSolver> runs[] = {
+      {ShapeMatchingIntegrator::Explicit, ShapeMatchingSolver::Auto},
+      {ShapeMatchingIntegrator::Implicit, ShapeMatchingSolver::Direct},
+      {ShapeMatchingIntegrator::Implicit, ShapeMatchingSolver::ConjugateGradient}};
+  for (auto [integrator, solver] : runs) {
     FpTraps traps;
     deform::ShapeMatchingOptions opt;
     opt.integrator = integrator;
+    opt.solver = solver;
     opt.ground = true;
     opt.stiffness = integrator == deform::ShapeMatchingIntegrator::Explicit ? 0.5 : 1e4;
     deform::ShapeMatchingImplicit<double, 3> body;

@@ -1,0 +1,64 @@
+// ShapeMatchingImplicit: once its system is built (the first step), an
+// implicit step allocates nothing, iterations included, with the direct
+// factor and with matrix-free CG, on one thread and on two, in float and
+// double.
+#include <catch2/catch.hpp>
+
+#include <vector>
+
+#include "deform/clusters.hpp"
+#include "deform/shape_matching_implicit.hpp"
+#include "deform_test/allocation_counter.hpp"
+
+namespace {
+
+template <class Scalar>
+std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, int threads) {
+  const Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(12, 12, 12), 0.1);
+  deform::ShapeMatchingOptions o;
+  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
+  o.stiffness = 1e5;
+  o.solver = solver;
+  o.threads = threads;
+  o.tolerance = 0;
+  o.max_iterations = 6;
+  o.acceleration = deform::ShapeMatchingAcceleration::Chebyshev;
+  o.chebyshev_delay = 2;
+  deform::ShapeMatchingImplicit<Scalar, 3> sim;
+  REQUIRE(sim.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok());
+  Eigen::MatrixXd V = Eigen::MatrixXd::Zero(X.rows(), 3);
+  for (Eigen::Index i = 0; i < X.rows(); ++i) V.row(i) << X(i, 1), -X(i, 0), 0.3;  // spinning
+  REQUIRE(sim.set_velocities(V).ok());
+  REQUIRE(sim.pin(0, X.row(0).transpose().cast<Scalar>()).ok());
+  REQUIRE(sim.step(1.0 / 60).status.ok());  // builds the system
+  const CountCholmodAllocations cholmod_counter;
+  std::vector<long> counts;
+  for (int s = 0; s < 3; ++s) {
+    allocations.store(0);
+    counting.store(true);
+    const deform::ShapeMatchingStepResult r = sim.step(1.0 / 60);
+    counting.store(false);
+    REQUIRE(r.status.ok());
+    REQUIRE(r.solver == solver);
+    REQUIRE(r.iterations == o.max_iterations);
+    counts.push_back(allocations.load());
+  }
+  return counts;
+}
+
+}  // namespace
+
+TEST_CASE("implicit shape-matching steps allocate nothing once the system is built") {
+  std::vector<deform::ShapeMatchingSolver> solvers{deform::ShapeMatchingSolver::ConjugateGradient};
+#ifndef DEFORM_TEST_ASAN
+  // The sanitizer's hook also sees BLAS's own allocations inside CHOLMOD's
+  // solves; the normal build counts deform's and CHOLMOD's.
+  solvers.push_back(deform::ShapeMatchingSolver::Direct);
+#endif
+  for (auto solver : solvers)
+    for (int threads : {1, 2}) {
+      INFO((solver == deform::ShapeMatchingSolver::Direct ? "direct" : "CG") << ", threads " << threads);
+      for (long n : allocations_per_step<double>(solver, threads)) CHECK(n == 0);
+      for (long n : allocations_per_step<float>(solver, threads)) CHECK(n == 0);
+    }
+}
