@@ -38,8 +38,10 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using Base::num_clusters;
 
   /// Auto picks ConjugateGradient for lattice clusters from this many
-  /// particles on: below it the direct factor's set-up is small and its
-  /// exact global steps cost less than the CG iterations (docs/shape_matching.md#solvers).
+  /// particles on. Below it the factor's set-up is small, and contact, which
+  /// costs one CG solve per touching particle under CG, stays cheap; the
+  /// crossover in step cost alone is below 8,000 particles, where the bench
+  /// starts (docs/shape_matching.md#solvers).
   static constexpr int kConjugateGradientFrom = 4096;
 
   /// The solver implicit steps use with the current options: Direct or
@@ -64,9 +66,9 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   int factorizations() const noexcept { return llt_.factorizations(); }
   /// Nonzeros of the implicit factor L (0 before the first factorization).
   double factor_nonzeros() const noexcept { return llt_.factorizations() > 0 ? llt_.factor_nonzeros() : 0.0; }
-  /// Bytes held by the global step's solver: the factor (8 bytes a
-  /// nonzero) and the assembled matrices, or the matrix-free system and the
-  /// CG workspace.
+  /// Bytes held by the global step's solver: the factor and the assembled
+  /// matrices (12 bytes a nonzero: value and row index), or the matrix-free
+  /// system and the CG workspace.
   double solver_bytes() const noexcept {
     if (built_ == ShapeMatchingSolver::ConjugateGradient) return double(system_.memory_bytes() + cg_.memory_bytes());
     const double sparse = 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
@@ -238,7 +240,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     X_.resize(n_, Dim);
     anchor_.resize(n_, Dim);
     npinned_ = 0;
-    for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0;
+    total_mass_ = 0;
+    for (int i = 0; i < n_; ++i) npinned_ += pinned_[i] != 0, total_mass_ += double(mass_[i]);
   }
 
   /// Moves X_ by the translation that minimises the step's quadratic along
@@ -248,13 +251,11 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   /// partial solve conserves momentum like the exact one (no pins).
   void translate_to_momentum() {
     const double* r = cg_.residual();
-    double total_mass = 0;
-    for (int i = 0; i < n_; ++i) total_mass += double(mass_[i]);
     const double inv_h2 = 1.0 / (factor_dt_ * factor_dt_);
     for (int d = 0; d < Dim; ++d) {
       double sum = 0;
       for (int i = 0; i < n_; ++i) sum += r[std::size_t(d) * n_ + i];
-      const double t = sum / (inv_h2 * total_mass);
+      const double t = sum / (inv_h2 * total_mass_);
       for (int i = 0; i < n_; ++i) X_(i, d) += t;
     }
   }
@@ -438,6 +439,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   detail::ContactHalfSpaces<Dim> half_spaces_;  // the planes of the current step, shifted
   bool analyzed_ = false;  // A_'s pattern has been analysed by llt_
   int npinned_ = 0;
+  double total_mass_ = 0;  // sum of the masses, for the momentum shift of partial CG solves
   /// The solver whose system is built (Auto: none yet).
   ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
   detail::MatrixFreeSystem<Dim> system_;
