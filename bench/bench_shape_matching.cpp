@@ -544,23 +544,29 @@ void solvers(const bench::Args& a) {
     const double disp = (ref - P).rowwise().norm().maxCoeff();
     auto error = [&](const Eigen::MatrixXd& x) { return (x - ref).rowwise().norm().maxCoeff() / disp; };
     std::printf("  %d particles: explicit step %.2f ms\n", n, 1e3 * t_explicit);
+    using Acc = deform::ShapeMatchingAcceleration;
     struct Variant {
       const char* name;
       ShapeMatchingSolver solver;
       int cg;
-      bool chebyshev;
+      Acc acceleration;
     };
-    std::vector<Variant> variants = {{"cg2", ShapeMatchingSolver::ConjugateGradient, 2, false},
-                                     {"cg4", ShapeMatchingSolver::ConjugateGradient, 4, false},
-                                     {"cg8", ShapeMatchingSolver::ConjugateGradient, 8, false},
-                                     {"cg4_chebyshev", ShapeMatchingSolver::ConjugateGradient, 4, true}};
-    if (n <= 30000) variants.insert(variants.begin(), Variant{"direct", ShapeMatchingSolver::Direct, 1, false});
-    if (n > 200000) variants = {variants[variants.size() - 3], variants.back()};  // 1M: cg4 and cg4_chebyshev only
+    std::vector<Variant> variants = {{"cg2", ShapeMatchingSolver::ConjugateGradient, 2, Acc::None},
+                                     {"cg4", ShapeMatchingSolver::ConjugateGradient, 4, Acc::None},
+                                     {"cg8", ShapeMatchingSolver::ConjugateGradient, 8, Acc::None},
+                                     {"cg4_chebyshev", ShapeMatchingSolver::ConjugateGradient, 4, Acc::Chebyshev},
+                                     {"cg4_anderson", ShapeMatchingSolver::ConjugateGradient, 4, Acc::Anderson}};
+    if (n <= 30000) {
+      variants.insert(variants.begin(), Variant{"direct_anderson", ShapeMatchingSolver::Direct, 1, Acc::Anderson});
+      variants.insert(variants.begin(), Variant{"direct", ShapeMatchingSolver::Direct, 1, Acc::None});
+    }
+    if (n > 200000) variants = {variants[1], variants[3], variants[4]};  // 1M: cg4, cg4_chebyshev, cg4_anderson
     for (const Variant& v : variants) {
       ShapeMatchingOptions o = base;
       o.solver = v.solver;
       o.cg_iterations = v.cg;
-      if (v.chebyshev) o.acceleration = deform::ShapeMatchingAcceleration::Chebyshev, o.chebyshev_rho = 0.8, o.chebyshev_delay = 3;
+      o.acceleration = v.acceleration;
+      if (v.acceleration == Acc::Chebyshev) o.chebyshev_rho = 0.8, o.chebyshev_delay = 3;
       const double heap0 = bench::heap_bytes();
       SM s;
       s.compute_lattice(b.X, m, h, 1, o);
@@ -577,7 +583,7 @@ void solvers(const bench::Args& a) {
       double to3 = -1, to5 = -1, per_cg = 0;
       ShapeMatchingOptions sw = o;
       sw.tolerance = 0;
-      for (int it : {3, 5, 8, 12, 16, 24, 32, 48, 64}) {
+      for (int it : {3, 4, 5, 6, 8, 10, 12, 16, 24, 32, 48, 64}) {
         if (to5 > 0) break;
         sw.max_iterations = it;
         const double t = step(s, sw, &x), err = error(x);
@@ -585,7 +591,7 @@ void solvers(const bench::Args& a) {
         if (err <= 1e-3 && to3 < 0) to3 = t;
         if (err <= 1e-5 && to5 < 0) to5 = t;
       }
-      if (v.solver == ShapeMatchingSolver::ConjugateGradient && !v.chebyshev) {
+      if (v.solver == ShapeMatchingSolver::ConjugateGradient && v.acceleration == Acc::None) {
         // the global step alone: extra CG iterations at a fixed outer count
         ShapeMatchingOptions c1 = sw, c9 = sw;
         c1.max_iterations = c9.max_iterations = 3;
@@ -593,7 +599,7 @@ void solvers(const bench::Args& a) {
         per_cg = (step(s, c9, nullptr) - step(s, c1, nullptr)) / (3 * 8);
       }
       const double global_us = per_cg > 0 ? 1e6 * per_cg * v.cg / n : -1;  // -1: not measured
-      std::printf("    %-14s set-up %8.1f ms, solver %6.0f B/particle (simulation %5.0f); default step %8.2f ms (%5.1fx explicit, error "
+      std::printf("    %-15s set-up %8.1f ms, solver %6.0f B/particle (simulation %5.0f); default step %8.2f ms (%5.1fx explicit, error "
                   "%.1e; all threads %.2f us/particle); to 1e-3 %8.2f ms, to 1e-5 %8.2f ms; global step %.3f "
                   "us/particle-iteration\n",
                   v.name, 1e3 * setup, s.solver_bytes() / n, heap, 1e3 * t_default, t_default / t_explicit, err_default,

@@ -50,6 +50,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   options.max_iterations = in.integer(1, 6);
   options.solver = static_cast<deform::ShapeMatchingSolver>(in.byte() % 3);  // Auto, Direct, ConjugateGradient
   options.cg_iterations = in.integer(0, 6);                                   // 0 is refused
+  options.acceleration = static_cast<deform::ShapeMatchingAcceleration>(in.byte() % 3);  // None, Chebyshev, Anderson
+  options.anderson_window = in.integer(0, 17);                                // 0 and 17 are refused
 
   sim.compute(X, m, clusters, options);
   if (!sim.info().ok()) {

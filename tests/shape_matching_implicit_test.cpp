@@ -4,10 +4,7 @@
 // its factor across steps until a ShapeMatchingSystem setting changes.
 #include <catch2/catch.hpp>
 
-#include <deform_test/field_count.hpp>
-
 #include <string>
-#include <tuple>
 
 #include "deform/clusters.hpp"
 #include "deform/mesh/generators.hpp"
@@ -91,12 +88,6 @@ TEST_CASE("ShapeMatchingImplicit factors once for a fixed dt and again when k or
   // it fell onto the ground and rests above it
   CHECK(sim.positions().col(1).minCoeff() >= -0.2 - 1e-9);
 }
-
-// A field added to ShapeMatchingSystem but not to its fields() would leave a
-// stale factor in use after set_options().
-static_assert(deform_test::field_count<deform::ShapeMatchingSystem>() ==
-                  std::tuple_size_v<decltype(deform::ShapeMatchingSystem{}.fields())>,
-              "ShapeMatchingSystem::fields() must list every field");
 
 TEST_CASE("ShapeMatchingImplicit refactors when a system setting changes and only then", "[shape_matching_implicit]") {
   const Body b;

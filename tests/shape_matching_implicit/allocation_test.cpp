@@ -1,7 +1,7 @@
 // ShapeMatchingImplicit: once its system is built (the first step), an
 // implicit step allocates nothing, iterations included, with the direct
-// factor and with matrix-free CG, on one thread and on two, in float and
-// double.
+// factor and with matrix-free CG, Chebyshev- and Anderson-accelerated, on
+// one thread and on two, in float and double.
 #include <catch2/catch.hpp>
 
 #include <vector>
@@ -13,7 +13,8 @@
 namespace {
 
 template <class Scalar>
-std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, int threads) {
+std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, deform::ShapeMatchingAcceleration acceleration,
+                                       int threads) {
   const Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(12, 12, 12), 0.1);
   deform::ShapeMatchingOptions o;
   o.integrator = deform::ShapeMatchingIntegrator::Implicit;
@@ -22,7 +23,7 @@ std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, int t
   o.threads = threads;
   o.tolerance = 0;
   o.max_iterations = 6;
-  o.acceleration = deform::ShapeMatchingAcceleration::Chebyshev;
+  o.acceleration = acceleration;
   o.chebyshev_delay = 2;
   deform::ShapeMatchingImplicit<Scalar, 3> sim;
   REQUIRE(sim.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok());
@@ -56,9 +57,12 @@ TEST_CASE("implicit shape-matching steps allocate nothing once the system is bui
   solvers.push_back(deform::ShapeMatchingSolver::Direct);
 #endif
   for (auto solver : solvers)
-    for (int threads : {1, 2}) {
-      INFO((solver == deform::ShapeMatchingSolver::Direct ? "direct" : "CG") << ", threads " << threads);
-      for (long n : allocations_per_step<double>(solver, threads)) CHECK(n == 0);
-      for (long n : allocations_per_step<float>(solver, threads)) CHECK(n == 0);
-    }
+    for (auto acceleration : {deform::ShapeMatchingAcceleration::Chebyshev, deform::ShapeMatchingAcceleration::Anderson})
+      for (int threads : {1, 2}) {
+        INFO((solver == deform::ShapeMatchingSolver::Direct ? "direct" : "CG")
+             << (acceleration == deform::ShapeMatchingAcceleration::Anderson ? ", Anderson" : ", Chebyshev") << ", threads "
+             << threads);
+        for (long n : allocations_per_step<double>(solver, acceleration, threads)) CHECK(n == 0);
+        for (long n : allocations_per_step<float>(solver, acceleration, threads)) CHECK(n == 0);
+      }
 }

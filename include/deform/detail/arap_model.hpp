@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "deform/detail/arap_anderson.hpp"
+#include "deform/detail/anderson.hpp"
 #include "deform/detail/arap_followers.hpp"
 #include "deform/detail/arap_lbfgs.hpp"
 #include "deform/detail/arap_nesterov.hpp"

@@ -45,6 +45,15 @@ class ColumnwiseCG {
   /// after max_iterations. The result does not depend on the thread count.
   template <class Op>
   Outcome solve(Op& op, const double* b, double* x, int max_iterations, double rel_tol) {
+    start(op, b, x, rel_tol);
+    return iterate(op, x, max_iterations);
+  }
+
+  /// solve() in two parts: start() takes the guess (one product with A),
+  /// iterate() runs the iterations on the same x. Between them
+  /// start_product() is A x at the guess.
+  template <class Op>
+  void start(Op& op, const double* b, double* x, double rel_tol) {
     const int n = n_;
     const double* D = op.diagonal();
     const char* fixed = op.fixed();
@@ -53,13 +62,10 @@ class ColumnwiseCG {
       for (int i = 0; i < n; ++i)
         if (fixed[i]) x[std::size_t(d) * n + i] = b[std::size_t(d) * n + i];
     op.apply(x, q_.data());
-    double rz[Dim], target[Dim];
-    bool active[Dim];
-    Outcome out;
-    out.converged = true;
+    converged_ = true;
     for (int d = 0; d < Dim; ++d) {
       const std::size_t o = std::size_t(d) * n;
-      rz[d] = sum_rows([&](int i) {
+      rz_[d] = sum_rows([&](int i) {
         const double r = fixed[i] ? 0.0 : b[o + i] - q_[o + i];
         r_[o + i] = r;
         z_[o + i] = r / D[i];
@@ -67,39 +73,51 @@ class ColumnwiseCG {
         return r * z_[o + i];
       });
       const double bb = sum_rows([&](int i) { return fixed[i] ? 0.0 : b[o + i] * b[o + i] / D[i]; });
-      target[d] = rel_tol * rel_tol * bb;
-      active[d] = rz[d] > target[d];
-      out.converged = out.converged && !active[d];
+      target_[d] = rel_tol * rel_tol * bb;
+      active_[d] = rz_[d] > target_[d];
+      converged_ = converged_ && !active_[d];
     }
+  }
+  /// A x at the guess of the last start() (0 on the fixed rows), n by Dim
+  /// column-major; iterate() overwrites it.
+  const double* start_product() const noexcept { return q_.data(); }
+
+  template <class Op>
+  Outcome iterate(Op& op, double* x, int max_iterations) {
+    const int n = n_;
+    const double* D = op.diagonal();
+    Outcome out;
+    out.converged = converged_;
     while (!out.converged && out.iterations < max_iterations) {
       ++out.iterations;
       op.apply(p_.data(), q_.data());
       out.converged = true;
       for (int d = 0; d < Dim; ++d) {
-        if (!active[d]) continue;
+        if (!active_[d]) continue;
         const std::size_t o = std::size_t(d) * n;
         const double pq = sum_rows([&](int i) { return p_[o + i] * q_[o + i]; });
         if (!(pq > 0)) {  // p = 0 (exact) or A not positive on p: nothing left to gain
-          active[d] = false;
+          active_[d] = false;
           continue;
         }
-        const double alpha = rz[d] / pq;
+        const double alpha = rz_[d] / pq;
         const double s = sum_rows([&](int i) {
           x[o + i] += alpha * p_[o + i];
           r_[o + i] -= alpha * q_[o + i];
           z_[o + i] = r_[o + i] / D[i];
           return r_[o + i] * z_[o + i];
         });
-        const double beta = s / rz[d];
-        rz[d] = s;
-        if (s <= target[d]) {
-          active[d] = false;
+        const double beta = s / rz_[d];
+        rz_[d] = s;
+        if (s <= target_[d]) {
+          active_[d] = false;
           continue;
         }
         parallel_for(n, threads_, [&](int i) { p_[o + i] = z_[o + i] + beta * p_[o + i]; });
         out.converged = false;
       }
     }
+    converged_ = out.converged;
     return out;
   }
 
@@ -126,6 +144,11 @@ class ColumnwiseCG {
 
   int n_ = 0, threads_ = 1;
   std::vector<double> r_, z_, p_, q_, partial_;
+  // per column between start() and iterate(): r^T z, the stop threshold,
+  // still iterating
+  double rz_[Dim] = {}, target_[Dim] = {};
+  bool active_[Dim] = {};
+  bool converged_ = true;
 };
 
 }  // namespace deform::detail

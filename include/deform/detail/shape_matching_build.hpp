@@ -50,6 +50,7 @@ Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& 
   if (o.acceleration == ShapeMatchingAcceleration::Chebyshev && !(o.chebyshev_rho > 0 && o.chebyshev_rho < 1))
     return Status::invalid_input("chebyshev_rho must be in (0, 1)");
   if (o.chebyshev_delay < 1) return Status::invalid_input("chebyshev_delay must be >= 1");
+  if (o.anderson_window < 1 || o.anderson_window > 16) return Status::invalid_input("anderson_window must be in [1, 16]");
   if (o.plasticity && o.mode == ShapeMatchingMode::Quadratic)
     return Status::invalid_input("plasticity is supported in the Rigid and Linear modes only");
   if (o.plasticity && !(o.plastic_yield >= 0 && o.plastic_creep >= 0 && o.plastic_max >= 0))

@@ -99,6 +99,13 @@ class LatticeSums {
       default: return;
     }
   }
+  // With Dim channels (the matrix-free products) and half-widths up to
+  // this, each window along x is summed directly: 2w additions a value with
+  // no dependence between neighbours, so the loop vectorizes along the line.
+  // Wider windows, and the fits' Dim^2 + Dim channels, whose sliding window
+  // vectorizes over the channels already, slide.
+  static constexpr int kDirectWindow = 2;
+
   template <int CH>
   void pass_n(const Scalar* in, Scalar* out, int axis, int threads) const {
     const int L = dims_[axis];
@@ -107,23 +114,85 @@ class LatticeSums {
     const std::int64_t s1 = o1 == 0 ? 1 : dims_[0];
     const std::int64_t s2 = o2 == 1 ? dims_[0] : std::int64_t(dims_[0]) * dims_[1];
     const int n1 = dims_[o1], n2 = Dim == 2 && o2 == 2 ? 1 : dims_[o2];
-    parallel_for(n1 * n2, threads, [&](int line) {
-        const int a = line % n1, b = line / n1;
-        const std::int64_t base = (a * s1 + b * s2) * CH;
+    const int reach = std::min(w_, L - 1);
+    if (axis == 0 && w_ <= kDirectWindow && CH <= Dim) {
+      // each line is contiguous: the window summed directly, in[j - w] + ...
+      // + in[j + w] in order, so that the inner loop runs over the whole line
+      // (channels and cells alike) in vector registers
+      parallel_for(n1 * n2, threads, [&](int line) {
+          const int a = line % n1, b = line / n1;
+          const std::int64_t base = (a * s1 + b * s2) * CH;
+          const Scalar* src = in + base;
+          Scalar* dst = out + base;
+          const int w = w_, n = L * CH;
+          auto clipped = [&](int i) {  // a cell whose window leaves the line
+            for (int c = 0; c < CH; ++c) {
+              Scalar acc = 0;
+              for (int k = std::max(0, i - w); k <= std::min(L - 1, i + w); ++k) acc += src[k * CH + c];
+              dst[i * CH + c] = acc;
+            }
+          };
+          for (int i = 0; i < std::min(w, L); ++i) clipped(i);
+          for (int j = w * CH; j < n - w * CH; ++j) {
+            Scalar acc = src[j - w * CH];
+            for (int t = 1 - w; t <= w; ++t) acc += src[j + t * CH];
+            dst[j] = acc;
+          }
+          for (int i = std::max(w, L - w); i < L; ++i) clipped(i);
+        }, std::max(1, kCheapItems / std::max(1, L)));
+      return;
+    }
+    if (axis == 0) {  // each line is contiguous: one sliding window per line
+      parallel_for(n1 * n2, threads, [&](int line) {
+          const int a = line % n1, b = line / n1;
+          const std::int64_t base = (a * s1 + b * s2) * CH;
+          const Scalar* src = in + base;
+          Scalar* dst = out + base;
+          Scalar acc[CH];
+          for (int c = 0; c < CH; ++c) acc[c] = 0;
+          for (int k = 0; k <= reach; ++k)
+            for (int c = 0; c < CH; ++c) acc[c] += src[k * stride + c];
+          for (int i = 0; i < L; ++i) {
+            for (int c = 0; c < CH; ++c) dst[i * stride + c] = acc[c];
+            if (i + w_ + 1 < L)
+              for (int c = 0; c < CH; ++c) acc[c] += src[(i + w_ + 1) * stride + c];
+            if (i - w_ >= 0)
+              for (int c = 0; c < CH; ++c) acc[c] -= src[(i - w_) * stride + c];
+          }
+        }, std::max(1, kCheapItems / std::max(1, L)));
+      return;
+    }
+    // Along y or z the lines next to each other in x are contiguous: slide a
+    // whole run of them at once, out[i] = out[i - 1] + in[i + w] - in[i - w - 1],
+    // the additions of the single-line window in the same order (same bits).
+    constexpr int kRun = 256;  // cells of x per work item
+    const int runs = (n1 + kRun - 1) / kRun;
+    parallel_for(runs * n2, threads, [&](int item) {
+        const int r = item % runs, b = item / runs;
+        const int a0 = r * kRun, len = (std::min(n1, a0 + kRun) - a0) * CH;
+        const std::int64_t base = (a0 * s1 + b * s2) * CH;
         const Scalar* src = in + base;
         Scalar* dst = out + base;
-        Scalar acc[CH];
-        for (int c = 0; c < CH; ++c) acc[c] = 0;
-        for (int k = 0; k <= std::min(w_, L - 1); ++k)
-          for (int c = 0; c < CH; ++c) acc[c] += src[k * stride + c];
-        for (int i = 0; i < L; ++i) {
-          for (int c = 0; c < CH; ++c) dst[i * stride + c] = acc[c];
-          if (i + w_ + 1 < L)
-            for (int c = 0; c < CH; ++c) acc[c] += src[(i + w_ + 1) * stride + c];
-          if (i - w_ >= 0)
-            for (int c = 0; c < CH; ++c) acc[c] -= src[(i - w_) * stride + c];
+        for (int j = 0; j < len; ++j) dst[j] = 0;
+        for (int k = 0; k <= reach; ++k) {
+          const Scalar* s = src + k * stride;
+          for (int j = 0; j < len; ++j) dst[j] += s[j];
         }
-      }, std::max(1, kCheapItems / std::max(1, L)));
+        for (int i = 1; i < L; ++i) {
+          Scalar* d = dst + i * stride;
+          const Scalar* prev = d - stride;
+          const Scalar* add = i + w_ < L ? src + (i + w_) * stride : nullptr;
+          const Scalar* sub = i - w_ - 1 >= 0 ? src + (i - w_ - 1) * stride : nullptr;
+          if (add && sub)
+            for (int j = 0; j < len; ++j) d[j] = (prev[j] + add[j]) - sub[j];
+          else if (add)
+            for (int j = 0; j < len; ++j) d[j] = prev[j] + add[j];
+          else if (sub)
+            for (int j = 0; j < len; ++j) d[j] = prev[j] - sub[j];
+          else
+            for (int j = 0; j < len; ++j) d[j] = prev[j];
+        }
+      }, std::max(1, kCheapItems / std::max(1, L * kRun)));
   }
 
   template <class, int>

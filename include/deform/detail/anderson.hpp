@@ -2,7 +2,8 @@
 // for local-global solvers: Peng et al. 2018, "Anderson Acceleration for
 // Geometry Optimization and Physics Simulation", Algorithm 1). The caller
 // adds the energy safeguard (Algorithm 2): reject an accelerated iterate
-// whose energy rose and fall back to G(x).
+// whose energy rose and fall back to G(x), which last_image() keeps. Used by
+// ArapSolver and by the implicit shape-matching step.
 //
 // Storage is allocated once in init(); step() allocates nothing. The m by m
 // normal equations of the least-squares problem are updated one column per
@@ -35,9 +36,17 @@ class Anderson {
     count_ = 0;
     have_prev_ = false;
   }
+  /// Length of the iterates and the history window init() set.
+  Eigen::Index size() const noexcept { return N_; }
+  int window() const noexcept { return m_; }
+  /// G(x) of the last step(): the plain iterate a rejected extrapolation
+  /// falls back to.
+  const Scalar* last_image() const noexcept { return g_prev_.data(); }
 
   /// x: current iterate, g = G(x). On return x holds the next iterate.
-  void step(const Scalar* g, Scalar* x) {
+  /// Returns whether it is an extrapolation (false: x = g, as on the first
+  /// step after reset() or when the least-squares problem failed).
+  bool step(const Scalar* g, Scalar* x) {
     if (!have_prev_) {
       for (Eigen::Index i = 0; i < N_; ++i) {
         f_prev_[i] = g[i] - x[i];
@@ -45,7 +54,7 @@ class Anderson {
         x[i] = g[i];
       }
       have_prev_ = true;
-      return;
+      return false;
     }
     const int slot = count_ % m_;
     ++count_;
@@ -82,7 +91,7 @@ class Anderson {
     if (!theta.allFinite()) {
       for (Eigen::Index i = 0; i < N_; ++i) x[i] = g[i];
       reset();
-      return;
+      return false;
     }
     Scalar th[kMaxWindow];
     for (int j = 0; j < k; ++j) th[j] = static_cast<Scalar>(theta(j));
@@ -92,6 +101,7 @@ class Anderson {
       for (int j = 0; j < k; ++j) xi -= th[j] * row[j];
       x[i] = xi;
     }
+    return true;
   }
 
  private:
