@@ -12,6 +12,7 @@
 
 #include "deform/clusters.hpp"
 #include "deform/shape_matching_implicit.hpp"
+#include "deform_test/twisted_block.hpp"
 
 namespace {
 
@@ -20,18 +21,8 @@ using deform::ShapeMatchingSolver;
 constexpr double kSpacing = 0.1;
 constexpr double kDt = 1.0 / 30;
 
-/// An n^3 lattice block twisted by `angle` radians about y from bottom to top.
 Eigen::MatrixXd twisted(int n, double angle, Eigen::MatrixXd& rest) {
-  rest = deform::lattice_points<3>(Eigen::Vector3i(n, n, n), kSpacing);
-  Eigen::MatrixXd p = rest;
-  const Eigen::RowVector3d c = rest.colwise().mean();
-  const double height = kSpacing * (n - 1);
-  for (Eigen::Index i = 0; i < rest.rows(); ++i) {
-    const double a = angle * (rest(i, 1) / height - 0.5), u = rest(i, 0) - c(0), v = rest(i, 2) - c(2);
-    p(i, 0) = c(0) + std::cos(a) * u - std::sin(a) * v;
-    p(i, 2) = c(2) + std::sin(a) * u + std::cos(a) * v;
-  }
-  return p;
+  return deform_test::twisted_block(n, angle, kSpacing, rest);
 }
 
 deform::ShapeMatchingOptions implicit(ShapeMatchingSolver solver, ShapeMatchingAcceleration acceleration) {

@@ -13,24 +13,17 @@
 
 #include "deform/clusters.hpp"
 #include "deform/shape_matching_implicit.hpp"
+#include "deform_test/twisted_block.hpp"
 
 namespace {
 
 using deform::ShapeMatchingSolver;
 constexpr double kSpacing = 0.1;
 
-/// An n^3 lattice block twisted by `angle` radians about y from bottom to top.
 Eigen::MatrixXd twisted(int n, double angle, Eigen::MatrixXd* rest = nullptr) {
-  const Eigen::MatrixXd x = deform::lattice_points<3>(Eigen::Vector3i(n, n, n), kSpacing);
-  if (rest) *rest = x;
-  Eigen::MatrixXd p = x;
-  const Eigen::RowVector3d c = x.colwise().mean();
-  const double height = kSpacing * (n - 1);
-  for (Eigen::Index i = 0; i < x.rows(); ++i) {
-    const double a = angle * (x(i, 1) / height - 0.5), u = x(i, 0) - c(0), v = x(i, 2) - c(2);
-    p(i, 0) = c(0) + std::cos(a) * u - std::sin(a) * v;
-    p(i, 2) = c(2) + std::sin(a) * u + std::cos(a) * v;
-  }
+  Eigen::MatrixXd lattice;
+  const Eigen::MatrixXd p = deform_test::twisted_block(n, angle, kSpacing, lattice);
+  if (rest) *rest = lattice;
   return p;
 }
 
