@@ -37,6 +37,43 @@ if(CHOLMOD_FOUND)
   target_link_libraries(deform_cholmod INTERFACE deform CHOLMOD::CHOLMOD)
 endif()
 
+# --- deform::compiled: the class templates instantiated once ------------------
+# Optional. A target that links it compiles with DEFORM_EXTERN_TEMPLATES, so
+# its translation units skip the members of ShapeMatching, ShapeMatchingImplicit
+# and ArapSolver (float and double, 2D and 3D) and link them from here. Build it
+# with the same -march as the code that links it: Eigen's ABI depends on it.
+set(DEFORM_COMPILED_SOURCES src/shape_matching_float.cpp src/shape_matching_double.cpp)
+if(CHOLMOD_FOUND)
+  list(APPEND DEFORM_COMPILED_SOURCES src/shape_matching_implicit_float.cpp src/shape_matching_implicit_double.cpp
+    src/arap_float.cpp src/arap_double.cpp)
+endif()
+list(TRANSFORM DEFORM_COMPILED_SOURCES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
+# deform_add_compiled(<name> <libraries>...): the instantiations, built with
+# and exporting the given libraries' usage requirements.
+function(deform_add_compiled name)
+  add_library(${name} STATIC ${DEFORM_COMPILED_SOURCES})
+  target_compile_definitions(${name} PUBLIC DEFORM_EXTERN_TEMPLATES)
+  target_link_libraries(${name} PUBLIC ${ARGN})
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+option(DEFORM_BUILD_COMPILED "Build and install deform::compiled (instantiated class templates)" ON)
+set(DEFORM_COMPILED_OPENMP OFF)
+if(DEFORM_BUILD_COMPILED)
+  find_package(OpenMP)
+  set(_deps deform)
+  if(CHOLMOD_FOUND)
+    set(_deps deform_cholmod)
+  endif()
+  if(OpenMP_CXX_FOUND)
+    list(APPEND _deps OpenMP::OpenMP_CXX)
+    set(DEFORM_COMPILED_OPENMP ON)
+  endif()
+  deform_add_compiled(deform_compiled ${_deps})
+  add_library(deform::compiled ALIAS deform_compiled)
+  set_target_properties(deform_compiled PROPERTIES EXPORT_NAME compiled)
+endif()
+
 # --- install + package config ---------------------------------------------------
 include(CMakePackageConfigHelpers)
 set(DEFORM_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/deform")
@@ -44,6 +81,9 @@ install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(_deform_targets deform)
 if(CHOLMOD_FOUND)
   list(APPEND _deform_targets deform_cholmod)
+endif()
+if(DEFORM_BUILD_COMPILED)
+  list(APPEND _deform_targets deform_compiled)
 endif()
 install(TARGETS ${_deform_targets} EXPORT deformTargets)
 install(EXPORT deformTargets NAMESPACE deform:: DESTINATION ${DEFORM_CMAKE_DIR})
@@ -87,6 +127,9 @@ if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
       target_compile_options(deform_dev INTERFACE -Wno-maybe-uninitialized)
     endif()
   endif()
+  # The tests, benches and tools link the instantiations built with deform_dev's
+  # flags, so each of their translation units compiles only its own code.
+  deform_add_compiled(deform_dev_compiled deform_dev)
 endif()
 
 if(DEFORM_BUILD_TESTS)

@@ -1,6 +1,6 @@
 # Command-line programs built on the library.
 add_executable(deform-arap deform_arap.cpp)
-target_link_libraries(deform-arap PRIVATE deform_dev)
+target_link_libraries(deform-arap PRIVATE deform_dev_compiled)
 
 if(DEFORM_BUILD_TESTS)
   # Runs PROG with ARGN; passes when it exits with `code` and stderr matches `regex`.
@@ -58,7 +58,7 @@ if(DEFORM_BUILD_TESTS)
 endif()
 
 add_executable(deform-drop deform_drop.cpp)
-target_link_libraries(deform-drop PRIVATE deform_dev)
+target_link_libraries(deform-drop PRIVATE deform_dev_compiled)
 
 if(DEFORM_BUILD_TESTS)
   set(_data ${CMAKE_CURRENT_SOURCE_DIR}/testdata)

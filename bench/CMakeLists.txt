@@ -9,7 +9,7 @@ function(deform_add_bench name src dev)
 endfunction()
 foreach(src IN LISTS DEFORM_BENCH_SOURCES)
   get_filename_component(name "${src}" NAME_WE)
-  deform_add_bench(${name} ${src} deform_dev)
+  deform_add_bench(${name} ${src} deform_dev_compiled)
 endforeach()
 
 # The rotation kernels pick their SIMD width at compile time, so the speed bars

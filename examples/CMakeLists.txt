@@ -4,5 +4,5 @@ file(GLOB DEFORM_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 foreach(src IN LISTS DEFORM_EXAMPLE_SOURCES)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE deform_dev)
+  target_link_libraries(${name} PRIVATE deform_dev_compiled)
 endforeach()

@@ -5,7 +5,7 @@ add_library(deform_catch_main STATIC catch_main.cpp)
 # Catch2's own main pulls in std::regex, where GCC 12 with sanitizers reports a
 # -Wmaybe-uninitialized false positive inside libstdc++; not our code.
 set_source_files_properties(catch_main.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
-target_link_libraries(deform_catch_main PUBLIC Catch2::Catch2 deform_dev)
+target_link_libraries(deform_catch_main PUBLIC Catch2::Catch2 deform_dev_compiled)
 # tests/support: test inputs shared with the benches (not installed)
 target_include_directories(deform_catch_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/support)
 

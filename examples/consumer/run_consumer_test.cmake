@@ -16,7 +16,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build "${WORK_DIR}/build" RESULT_VARI
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "building the consumer failed: ${rc}")
 endif()
-foreach(exe consumer consumer_cholmod)
+foreach(exe consumer consumer_cholmod consumer_compiled)
   if(EXISTS "${WORK_DIR}/build/${exe}")
     execute_process(COMMAND "${WORK_DIR}/build/${exe}" RESULT_VARIABLE rc)
     if(NOT rc EQUAL 0)

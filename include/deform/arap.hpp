@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <numeric>
@@ -236,7 +237,7 @@ class ArapSolver {
       if (ready_ && same_problem(V, F, options))  // only the handles or solve-time options differ
         return change_handles(handles, &options);
       Model trial;
-      Status s = build(V, F, handles, options, trial);
+      Status s = build(V.template cast<double>(), F.template cast<std::int64_t>(), handles, options, trial);
       if (s.ok()) {
         std::swap(model_, trial);
         ready_ = true;
@@ -382,9 +383,12 @@ class ArapSolver {
   /// given, differ from the model's only in solve-time fields.
   Status change_handles(const std::vector<int>& handles, const ArapOptions* new_options);
 
-  template <class DerivedV, class DerivedF>
-  static Status build(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
-                      const std::vector<int>& handles, const ArapOptions& o, Model& m);
+  /// The mesh as compute() reads it (exact for float, double and integer
+  /// inputs), so that the build is one function per ArapSolver type, which
+  /// deform::compiled instantiates once.
+  using IndexMatrix = Eigen::Matrix<std::int64_t, Eigen::Dynamic, Eigen::Dynamic>;
+  static Status build(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
+                      const ArapOptions& o, Model& m);
 
   /// Local step at x (rotations warm-started from warm_state where enabled,
   /// which then moves on to them); with B, also the right-hand side
@@ -412,8 +416,14 @@ class ArapSolver {
   /// Global step: solves for g from B.
   Status global_step();
 
+  /// solve(): reads the targets P and the guess U into the model, iterates,
+  /// writes U.
   template <class DerivedP, class DerivedU>
   Status run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res);
+
+  /// The iteration of solve() on the model's x (the guess, handles at their
+  /// targets; with guess_start, g holds the guess with U's handle rows).
+  Status iterate(bool guess_start, ArapResult& res);
 
   /// Largest |g_i - x_i| over the free vertices (g: the global step's solution from x).
   double plain_step_length() const;
@@ -436,3 +446,14 @@ class ArapSolver {
 #include "deform/detail/arap_handles.hpp"     // update_handles(): factor row updates
 #include "deform/detail/arap_local_step.hpp"  // rotations and right-hand side
 #include "deform/detail/arap_solve.hpp"       // solve(): the iteration, acceleration, stop rules
+
+#ifdef DEFORM_EXTERN_TEMPLATES
+// deform::compiled holds these instantiations (src/arap_*.cpp): a translation
+// unit built with it compiles none of ArapSolver's members.
+namespace deform {
+extern template class ArapSolver<float, 2>;
+extern template class ArapSolver<float, 3>;
+extern template class ArapSolver<double, 2>;
+extern template class ArapSolver<double, 3>;
+}  // namespace deform
+#endif

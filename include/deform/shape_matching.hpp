@@ -75,7 +75,7 @@ class ShapeMatching {
                          const Eigen::MatrixBase<DerivedM>& masses,
                          const std::vector<std::vector<int>>& clusters,
                          const ShapeMatchingOptions& options = {}) noexcept {
-    info_ = detail::guarded([&] { return compute_impl(rest_positions, masses, clusters, options); });
+    info_ = detail::guarded([&] { return compute_impl(as_double(rest_positions), as_double_vector(masses), clusters, options); });
     return *this;
   }
 
@@ -88,23 +88,7 @@ class ShapeMatching {
                                  const Eigen::MatrixBase<DerivedM>& masses, double spacing, int half_width,
                                  const ShapeMatchingOptions& options = {}) noexcept {
     info_ = detail::guarded([&] {
-      std::vector<std::vector<int>> clusters;
-      if (Status s = lattice_clusters(rest_positions, spacing, half_width, clusters); !s.ok()) return s;
-      if (!compute(rest_positions, masses, clusters, options).info().ok()) return info_;
-      // the cells lattice_clusters() used: from the caller's positions, not the Scalar copy
-      std::vector<std::array<std::int64_t, 3>> cell;
-      detail::lattice_cells(rest_positions, spacing, cell);
-      std::vector<std::array<int, 3>> cells(cell.size());
-      for (size_t i = 0; i < cell.size(); ++i)
-        for (int d = 0; d < 3; ++d) cells[i][d] = static_cast<int>(cell[i][d]);
-      if (num_clusters() == n_ && lattice_.build(cells, half_width)) {
-        // centred rest data keep the global sums small (rounding)
-        x0_mean_ = x0_.colwise().mean().transpose();
-        x0c_ = x0_.rowwise() - x0_mean_.transpose();
-        c0c_.resize(c0_.size());
-        for (size_t c = 0; c < c0_.size(); ++c) c0c_[c] = c0_[c] - x0_mean_;
-      }
-      return Status::Ok();
+      return compute_lattice_impl(as_double(rest_positions), as_double_vector(masses), spacing, half_width, options);
     });
     return *this;
   }
@@ -219,9 +203,24 @@ class ShapeMatching {
 
   Status validate_options(const ShapeMatchingOptions& o, int n_clusters) const;
 
-  template <class DerivedX, class DerivedM>
-  Status compute_impl(const Eigen::MatrixBase<DerivedX>& X0, const Eigen::MatrixBase<DerivedM>& masses,
+  // compute() reads its inputs as double (exact for float, double and int
+  // inputs): the build below is then one function per ShapeMatching type,
+  // which deform::compiled instantiates once.
+  template <class Derived>
+  static Eigen::MatrixXd as_double(const Eigen::MatrixBase<Derived>& X) {
+    return X.template cast<double>();
+  }
+  template <class Derived>
+  static Eigen::VectorXd as_double_vector(const Eigen::MatrixBase<Derived>& v) {
+    Eigen::VectorXd out(v.size());
+    for (Eigen::Index i = 0; i < v.size(); ++i) out(i) = static_cast<double>(v(i));
+    return out;
+  }
+
+  Status compute_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses,
                       const std::vector<std::vector<int>>& clusters, const ShapeMatchingOptions& options);
+  Status compute_lattice_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses, double spacing,
+                              int half_width, const ShapeMatchingOptions& options);
 
   /// Takes t's whole simulation state (t was built aside by compute_impl, so
   /// its lattice sums are empty and its dirty flags set: a derived implicit
@@ -350,3 +349,14 @@ class ShapeMatching {
 #include "deform/detail/shape_matching_fit.hpp"    // per-cluster fits and goals
 #include "deform/detail/shape_matching_step.hpp"   // step(): the explicit integrator
 #include "deform/detail/shape_matching_state.hpp"  // set_options(), set_positions(), pin(), elastic_energy()
+
+#ifdef DEFORM_EXTERN_TEMPLATES
+// deform::compiled holds these instantiations (src/shape_matching_*.cpp): a
+// translation unit built with it compiles none of ShapeMatching's members.
+namespace deform {
+extern template class ShapeMatching<float, 2>;
+extern template class ShapeMatching<float, 3>;
+extern template class ShapeMatching<double, 2>;
+extern template class ShapeMatching<double, 3>;
+}  // namespace deform
+#endif

@@ -171,3 +171,13 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
 #define DEFORM_SHAPE_MATCHING_IMPLICIT_HPP_DECLARED
 #include "deform/detail/implicit_system.hpp"  // the matrix or operator, the factor, the CG workspace
 #include "deform/detail/implicit_step.hpp"    // step_implicit(): local/global iterations, contact, acceleration
+
+#ifdef DEFORM_EXTERN_TEMPLATES
+// deform::compiled holds these instantiations (src/shape_matching_implicit_*.cpp).
+namespace deform {
+extern template class ShapeMatchingImplicit<float, 2>;
+extern template class ShapeMatchingImplicit<float, 3>;
+extern template class ShapeMatchingImplicit<double, 2>;
+extern template class ShapeMatchingImplicit<double, 3>;
+}  // namespace deform
+#endif

@@ -56,9 +56,8 @@ void ArapSolver<Scalar, Dim>::reserve_bfix(const detail::ArapOperator<Scalar, Di
 }
 
 template <class Scalar, int Dim>
-template <class DerivedV, class DerivedF>
-Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
-                               const std::vector<int>& handles, const ArapOptions& o, Model& m) {
+Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
+                                      const ArapOptions& o, Model& m) {
   using std::to_string;
   using VecD = Eigen::Matrix<double, Dim, 1>;
   const Eigen::Index nV = V.rows(), nF = F.rows();

@@ -77,7 +77,7 @@ Status ArapSolver<Scalar, Dim>::change_handles(const std::vector<int>& handles, 
     const Eigen::Map<const RowMatD> V(m.V_in.data(), m.n_input, Dim);
     const Eigen::Map<const RowMatI> F(m.F_in.data(), static_cast<Eigen::Index>(m.F_in.size() / m.nv), m.nv);
     Model trial;
-    const Status s = build(V, F, handles, o, trial);
+    const Status s = build(V, F.template cast<std::int64_t>(), handles, o, trial);
     if (s.ok()) std::swap(model_, trial);
     return s;
   }

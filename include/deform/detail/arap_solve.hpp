@@ -103,6 +103,41 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   for (Eigen::Index h = 0; h < nh; ++h)
     if (m.handle_act[h] >= 0)
       for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = internal(static_cast<double>(P(h, d)), d);
+  // FromGuess: the first local step sees U as passed in, handle rows too
+  // (g is scratch until the first global step).
+  bool guess_start = false;
+  if (n > 0 && m.opts.initial_rotations == ArapInitialRotations::FromGuess) {
+    std::copy(m.x.begin(), m.x.end(), m.g.begin());
+    bool finite = true;
+    for (Eigen::Index h = 0; h < nh; ++h) {
+      const int a = m.handle_act[h];
+      if (a < 0) continue;
+      for (int d = 0; d < Dim; ++d) {
+        const Scalar u = internal(static_cast<double>(U(m.handles[h], d)), d);
+        finite = finite && std::isfinite(static_cast<double>(u));
+        guess_start = guess_start || u != m.x[a * Dim + d];
+        m.g[a * Dim + d] = u;
+      }
+    }
+    guess_start = guess_start && finite;
+  }
+  if (Status s = iterate(guess_start, res); !s.ok()) return s;
+  // Commit.
+  for (int i = 0; i < n; ++i)
+    if (m.free[i])
+      for (int d = 0; d < Dim; ++d)
+        U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
+  for (Eigen::Index h = 0; h < nh; ++h)
+    for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
+  move_followers(U);
+  return Status::Ok();
+}
+
+template <class Scalar, int Dim>
+Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
+  Model& m = model_;
+  const auto& op = m.op;
+  const int n = op.n;
   // bfix, on the rows it touches: fixed rows' positions, and free rows
   // next to fixed ones -L_fixed x_fixed (capacity reserved by compute()).
   m.bfix_rows.clear();
@@ -141,27 +176,9 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   const auto t0 = std::chrono::steady_clock::now();
   double E = n == 0 ? 0.0 : local_step(m.x.data());
   res.initial_energy = E;
-  // FromGuess: the first local step sees U as passed in, handle rows too
-  // (g is scratch until the first global step).
-  bool guess_start = false;
-  if (n > 0 && m.opts.initial_rotations == ArapInitialRotations::FromGuess) {
-    std::copy(m.x.begin(), m.x.end(), m.g.begin());
-    bool finite = true;
-    for (Eigen::Index h = 0; h < nh; ++h) {
-      const int a = m.handle_act[h];
-      if (a < 0) continue;
-      for (int d = 0; d < Dim; ++d) {
-        const Scalar u = internal(static_cast<double>(U(m.handles[h], d)), d);
-        finite = finite && std::isfinite(static_cast<double>(u));
-        guess_start = guess_start || u != m.x[a * Dim + d];
-        m.g[a * Dim + d] = u;
-      }
-    }
-    guess_start = guess_start && finite;
-    if (guess_start) {
-      std::copy(m.x.begin(), m.x.end(), m.x0.begin());
-      local_step(m.g.data());
-    }
+  if (guess_start) {  // the first local step at the guess with U's handle rows
+    std::copy(m.x.begin(), m.x.end(), m.x0.begin());
+    local_step(m.g.data());
   }
   bool rejected_last = false;
   const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
@@ -249,14 +266,6 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   if (!std::isfinite(E)) return Status::numerical_issue("ARAP: the energy became non-finite");
   res.energy = E;
   if (m.opts.max_iterations == 0) res.converged = m.opts.tolerance == 0;
-  // Commit.
-  for (int i = 0; i < n; ++i)
-    if (m.free[i])
-      for (int d = 0; d < Dim; ++d)
-        U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
-  for (Eigen::Index h = 0; h < nh; ++h)
-    for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
-  move_followers(U);
   return Status::Ok();
 }
 

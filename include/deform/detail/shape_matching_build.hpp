@@ -61,9 +61,9 @@ Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& 
 }
 
 template <class Scalar, int Dim>
-template <class DerivedX, class DerivedM>
-Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixBase<DerivedX>& X0, const Eigen::MatrixBase<DerivedM>& masses,
-                                         const std::vector<std::vector<int>>& clusters, const ShapeMatchingOptions& options) {
+Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses,
+                                                const std::vector<std::vector<int>>& clusters,
+                                                const ShapeMatchingOptions& options) {
   if (X0.cols() != Dim)
     return Status::invalid_input("rest_positions must have " + std::to_string(Dim) + " columns, has " +
                                  std::to_string(X0.cols()));
@@ -226,6 +226,29 @@ Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixBase<DerivedX
   t.matrix_dirty_ = true;
   t.factor_dirty_ = true;
   take_state(std::move(t));
+  return Status::Ok();
+}
+
+template <class Scalar, int Dim>
+Status ShapeMatching<Scalar, Dim>::compute_lattice_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses,
+                                                        double spacing, int half_width,
+                                                        const ShapeMatchingOptions& options) {
+  std::vector<std::vector<int>> clusters;
+  if (Status s = lattice_clusters(X0, spacing, half_width, clusters); !s.ok()) return s;
+  if (Status s = compute_impl(X0, masses, clusters, options); !s.ok()) return s;
+  // the cells lattice_clusters() used: from the caller's positions, not the Scalar copy
+  std::vector<std::array<std::int64_t, 3>> cell;
+  detail::lattice_cells(X0, spacing, cell);
+  std::vector<std::array<int, 3>> cells(cell.size());
+  for (size_t i = 0; i < cell.size(); ++i)
+    for (int d = 0; d < 3; ++d) cells[i][d] = static_cast<int>(cell[i][d]);
+  if (num_clusters() == n_ && lattice_.build(cells, half_width)) {
+    // centred rest data keep the global sums small (rounding)
+    x0_mean_ = x0_.colwise().mean().transpose();
+    x0c_ = x0_.rowwise() - x0_mean_.transpose();
+    c0c_.resize(c0_.size());
+    for (size_t c = 0; c < c0_.size(); ++c) c0c_[c] = c0_[c] - x0_mean_;
+  }
   return Status::Ok();
 }
 
