@@ -195,9 +195,9 @@ struct ArapResult {
   double initial_energy = 0;          ///< energy of the initial guess (handles at targets)
   std::vector<double> energy_history; ///< energy after each iteration
   std::vector<double> time_history;   ///< seconds since solve() began, after each iteration
-  int rejected_accelerations = 0;     ///< Anderson steps undone by the energy safeguard; L-BFGS line
-                                      ///< searches that ended on the plain step; Nesterov restarts
-                                      ///< on a rise
+  int rejected_accelerations = 0;     ///< iterations whose accelerated step did not lower the energy
+                                      ///< enough (after L-BFGS's line search) and were replaced by
+                                      ///< the plain local-global step
 };
 
 namespace detail {
@@ -406,12 +406,6 @@ class ArapSolver {
   /// and with L-BFGS the gradient (into `grad`, by default the current one).
   double local_step(const Scalar* at, double* grad = nullptr, bool solved = false);
 
-  /// One L-BFGS iteration after the global step from x (g = G(x); B and the
-  /// gradient at x before that step): an Armijo backtracking line search on
-  /// x + a d, a = 1, 1/2, 1/4, 1/8, else the plain step g, which never raises
-  /// the energy (and the pairs are dropped). Leaves x, rotations, B and the
-  /// gradient at the accepted point; returns its energy. E: the energy at x.
-  double lbfgs_iteration(double E, ArapResult& res);
 
   /// Global step: solves for g from B.
   Status global_step();
@@ -422,8 +416,19 @@ class ArapSolver {
   Status run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res);
 
   /// The iteration of solve() on the model's x (the guess, handles at their
-  /// targets; with guess_start, g holds the guess with U's handle rows).
+  /// targets; with guess_start, g holds the guess with U's handle rows), with
+  /// the options' accelerator.
   Status iterate(bool guess_start, ArapResult& res);
+  /// The loop: global step, the accelerator's step or the plain one, the
+  /// history and the stop rules (detail/arap_accelerator.hpp).
+  template <class Accelerator>
+  Status iterate_with(Accelerator& acc, bool guess_start, ArapResult& res);
+  /// One accelerated iteration after the global step from x (energy E): the
+  /// accelerator's trials until one meets its bound, else the plain step G(x).
+  /// Leaves x, rotations, B (and L-BFGS's gradient) at the accepted point;
+  /// returns its energy.
+  template <class Accelerator>
+  double accelerated_step(Accelerator& acc, double E, ArapResult& res);
 
   /// Largest |g_i - x_i| over the free vertices (g: the global step's solution from x).
   double plain_step_length() const;

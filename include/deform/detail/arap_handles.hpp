@@ -89,7 +89,7 @@ Status ArapSolver<Scalar, Dim>::change_handles(const std::vector<int>& handles, 
   ArapOptions new_opts = o;
   const bool reinit_aa = new_options && o.acceleration == ArapAcceleration::Anderson &&
                          (m.opts.acceleration != o.acceleration || m.opts.anderson_window != o.anderson_window);
-  detail::Anderson<Scalar> new_aa;
+  detail::ArapAnderson<Scalar> new_aa;
   if (reinit_aa) new_aa.init(static_cast<Eigen::Index>(m.x.size()), o.anderson_window);
   const int new_threads = detail::arap_thread_count(o);
   if (new_threads > 1 && m.op.n >= kThreadsFrom) detail::reserve_threads(new_threads);

@@ -12,9 +12,11 @@
 // Z = H0 Y, R_ij = s_i.y_j (i <= j), D = diag(s_i.y_i). H0 y_i is the
 // difference of two plain steps, so Z costs nothing either. One step is two
 // passes over the history: the new pair and all dot products, then the mix.
-// The caller does the line search and the energy safeguard.
+// Behind the accelerator interface (arap_accelerator.hpp) the trials are an
+// Armijo backtracking line search on x + a d, a = 1, 1/2, 1/4, 1/8; when none
+// decreases E enough the loop takes the plain step and the pairs are dropped.
 //
-// Storage is allocated once in init(); direction() allocates nothing.
+// Storage is allocated once in init(); nothing else allocates.
 #pragma once
 
 #include <Eigen/Core>
@@ -22,6 +24,7 @@
 #include <cmath>
 #include <vector>
 
+#include "deform/detail/arap_accelerator.hpp"
 #include "deform/detail/parallel.hpp"
 
 namespace deform::detail {
@@ -54,6 +57,36 @@ class Lbfgs {
     count_ = 0;
     have_prev_ = false;
   }
+
+  // ------------------------------------------ the accelerator interface
+  void start() { reset(); }
+  /// The full step x + d; none when d is not a descent direction.
+  bool propose(std::vector<Scalar>& x, std::vector<Scalar>& g, double E, ArapTrial<Scalar>& t) {
+    slope_ = direction(x.data(), g.data());
+    if (!(slope_ < 0)) return false;
+    energy_ = E;
+    halvings_ = 0;
+    t.point = trial();
+    t.gradient = trial_gradient();
+    t.guarded = true;
+    t.accept_below = E + kSufficientDecrease * slope_;
+    t.solved = false;
+    return true;
+  }
+  /// The step halved, up to kHalvings times.
+  bool retry(std::vector<Scalar>& x, ArapTrial<Scalar>& t) {
+    if (halvings_ == kHalvings) return false;
+    halve_step(x.data());
+    ++halvings_;
+    slope_ *= 0.5;
+    t.accept_below = energy_ + kSufficientDecrease * slope_;
+    return true;
+  }
+  void reject(std::vector<Scalar>& x, std::vector<Scalar>& g) {
+    reset();
+    std::copy(g.begin(), g.end(), x.begin());
+  }
+  bool restart_if_momentum() { return false; }
 
   /// The gradient at the current iterate x, which the caller's local step fills.
   double* gradient() { return grad_[cur_].data(); }
@@ -234,6 +267,10 @@ class Lbfgs {
   }
 
  private:
+  static constexpr double kSufficientDecrease = 1e-4;  // Armijo's c1 (Nocedal & Wright's usual value)
+  // Large meshes need more than one halving: a search that ends on the plain
+  // step loses the pairs.
+  static constexpr int kHalvings = 3;
   static constexpr int kSums = 2 * kMaxMemory + 4;
   // Two threads pay from here: the local step's threads wrote the gradient's
   // halves, so each pass reads its half from its own core's cache
@@ -262,6 +299,8 @@ class Lbfgs {
   int count_ = 0;  // pairs kept
   int cur_ = 0;    // which of grad_ / f_ is the current iterate's
   bool have_prev_ = false;
+  double energy_ = 0, slope_ = 0;  // the line search's E at x and grad.d of its current step
+  int halvings_ = 0;
   // N by m, column-major: one slot (pair) per column.
   std::vector<Stored> S_, Z_;
   std::vector<double> grad_[2], f_[2];

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "deform/detail/anderson.hpp"
+#include "deform/detail/arap_anderson.hpp"
 #include "deform/detail/arap_followers.hpp"
 #include "deform/detail/arap_lbfgs.hpp"
 #include "deform/detail/arap_nesterov.hpp"
@@ -79,7 +79,7 @@ struct ArapModel {
   std::vector<int> bfix_rows;          // rows where bfix (fixed positions, -L_fixed x_fixed) is nonzero, ascending
   std::vector<double> bfix_vals;       // bfix_rows by Dim
   WarmRotations<Scalar, Dim> warm;  // the last local step's rotations
-  Anderson<Scalar> aa;
+  ArapAnderson<Scalar> aa;
   Lbfgs<Scalar> lbfgs;
   Nesterov<Scalar> nesterov;
   ArapWorkspace<Scalar, Dim> ws;

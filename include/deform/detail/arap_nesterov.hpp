@@ -10,7 +10,7 @@
 //   x_{k+1} = G(y_k),  y_{k+1} = x_{k+1} + beta_k (x_{k+1} - x_k),
 //   beta_k = k / (k + 3), k counted from the last restart,
 // and costs one pass over three vectors per iteration. E is not convex, so
-// the caller restarts (O'Donoghue & Candes 2015, "Adaptive restart for
+// it restarts (O'Donoghue & Candes 2015, "Adaptive restart for
 // accelerated gradient schemes", Sec. 3.2, function scheme): when
 // E(y_{k+1}) > E(y_k) the step falls back to x_{k+1}, which never raises E,
 // and k starts again from 0.
@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "deform/detail/arap_accelerator.hpp"
 #include "deform/detail/parallel.hpp"
 
 namespace deform::detail {
@@ -37,6 +38,33 @@ class Nesterov {
   }
   /// The next step is the plain one (beta 0).
   void restart() { k_ = 0; }
+
+  // ------------------------------------------ the accelerator interface
+  void start() { restart(); }
+  /// y_next; with beta 0 it is the plain step itself, taken unguarded.
+  bool propose(std::vector<Scalar>& x, std::vector<Scalar>& g, double E, ArapTrial<Scalar>& t) {
+    momentum_ = extrapolate(g, x.data()) > 0;
+    t.point = x.data();
+    t.gradient = nullptr;
+    t.guarded = momentum_;
+    t.accept_below = E;
+    t.solved = !momentum_;
+    return true;
+  }
+  bool retry(std::vector<Scalar>&, ArapTrial<Scalar>&) { return false; }
+  void accept(std::vector<Scalar>&) {}
+  /// The plain iterate kept by extrapolate() (g is scratch by then).
+  void reject(std::vector<Scalar>& x, std::vector<Scalar>&) {
+    momentum_ = false;
+    fall_back(x);
+  }
+  /// A momentum step can stall where the energy turns; the next (plain)
+  /// step decides.
+  bool restart_if_momentum() {
+    if (!momentum_) return false;
+    restart();
+    return true;
+  }
 
   /// g = G(y), the plain step from the current point y (a buffer of N).
   /// Writes y_next = g + beta (g - x_prev) into y and keeps g as the new
@@ -79,6 +107,7 @@ class Nesterov {
   std::vector<Scalar> plain_;  // x_k, the last plain iterate G(y_{k-1})
   int threads_ = 1;
   int k_ = 0;                  // steps since the last restart
+  bool momentum_ = false;      // the last proposal had beta > 0
 };
 
 }  // namespace deform::detail

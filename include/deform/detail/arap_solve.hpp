@@ -12,30 +12,6 @@
 namespace deform {
 
 template <class Scalar, int Dim>
-double ArapSolver<Scalar, Dim>::lbfgs_iteration(double E, ArapResult& res) {
-  Model& m = model_;
-  constexpr double c1 = 1e-4;    // sufficient decrease (Nocedal & Wright's usual value)
-  constexpr int kHalvings = 3;   // large meshes need more than one halving: a search that ends
-                                 // on the plain step loses the L-BFGS pairs
-  double slope = m.lbfgs.direction(m.x.data(), m.g.data());
-  if (slope < 0) {
-    for (int halvings = 0;; ++halvings, slope *= 0.5) {
-      const double En = local_step(m.lbfgs.trial(), m.lbfgs.trial_gradient());
-      if (En <= E + c1 * slope) {
-        m.lbfgs.accept(m.x);
-        return En;
-      }
-      if (halvings == kHalvings) break;
-      m.lbfgs.halve_step(m.x.data());
-    }
-  }
-  ++res.rejected_accelerations;
-  m.lbfgs.reset();
-  std::copy(m.g.begin(), m.g.end(), m.x.begin());
-  return local_step(m.x.data());
-}
-
-template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::global_step() {
   Model& m = model_;
   if constexpr (std::is_same_v<Scalar, double>) {
@@ -157,15 +133,50 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
     m.bfix_vals.insert(m.bfix_vals.end(), v, v + Dim);
   }
 
-  const bool aa = m.opts.acceleration == ArapAcceleration::Anderson;
-  const bool lbfgs = m.opts.acceleration == ArapAcceleration::Lbfgs;
-  const bool nesterov = m.opts.acceleration == ArapAcceleration::Nesterov;
-  if (aa) m.aa.reset();
-  if (lbfgs) m.lbfgs.reset();
-  if (nesterov) m.nesterov.restart();
   // Warm starts begin from the identity so that a solve's result depends
   // on its inputs only, not on earlier solves.
   m.warm.reset(static_cast<std::size_t>(op.n_cells));
+  switch (m.opts.acceleration) {
+    case ArapAcceleration::Anderson:
+      return iterate_with(m.aa, guess_start, res);
+    case ArapAcceleration::Lbfgs:
+      return iterate_with(m.lbfgs, guess_start, res);
+    case ArapAcceleration::Nesterov:
+      return iterate_with(m.nesterov, guess_start, res);
+    case ArapAcceleration::None:
+      break;
+  }
+  detail::PlainStep<Scalar> plain;
+  return iterate_with(plain, guess_start, res);
+}
+
+template <class Scalar, int Dim>
+template <class Accelerator>
+double ArapSolver<Scalar, Dim>::accelerated_step(Accelerator& acc, double E, ArapResult& res) {
+  Model& m = model_;
+  detail::ArapTrial<Scalar> trial;
+  if (acc.propose(m.x, m.g, E, trial)) {
+    do {
+      const double En = local_step(trial.point, trial.gradient, trial.solved && m.energy_from_solve);
+      if (!trial.guarded || En <= trial.accept_below) {
+        acc.accept(m.x);
+        return En;
+      }
+    } while (acc.retry(m.x, trial));
+  }
+  // The safeguard: the plain step G(x) never raises E.
+  ++res.rejected_accelerations;
+  acc.reject(m.x, m.g);
+  return local_step(m.x.data());
+}
+
+template <class Scalar, int Dim>
+template <class Accelerator>
+Status ArapSolver<Scalar, Dim>::iterate_with(Accelerator& acc, bool guess_start, ArapResult& res) {
+  Model& m = model_;
+  const auto& op = m.op;
+  const int n = op.n;
+  acc.start();
   res.energy_history.clear();
   // Reserved up front so that the loop allocates nothing, up to a cap: a
   // max_iterations of INT_MAX would otherwise ask for 16 GiB per history.
@@ -180,7 +191,6 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
     std::copy(m.x.begin(), m.x.end(), m.x0.begin());
     local_step(m.g.data());
   }
-  bool rejected_last = false;
   const double floor = 1e-13 * std::abs(op.rest_energy) + std::numeric_limits<double>::min();
   const double max_move = m.opts.displacement_tolerance * m.diagonal;
   res.stop = n > 0 && m.opts.max_iterations > 0 ? ArapStop::IterationCap : ArapStop::NothingToSolve;
@@ -189,28 +199,17 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
     if (!s.ok()) return s;
     const bool first_from_guess = guess_start && it == 0;
     double En;
-    bool momentum = false;  // a Nesterov step with beta > 0
     // The plain step G(x) = g moves the free vertices this far; when that is
     // small enough it is taken, whatever the acceleration, and ends the solve.
     const double moved = first_from_guess ? std::numeric_limits<double>::infinity() : plain_step_length();
     if (!first_from_guess) res.displacement = m.diagonal > 0 ? moved / m.diagonal : 0.0;
     const bool small_step = max_move > 0 && moved <= max_move;
-    if (small_step) {
-      m.x.swap(m.g);
-      En = local_step(m.x.data(), nullptr, m.energy_from_solve);
-    } else if (lbfgs && !first_from_guess) {
-      En = lbfgs_iteration(E, res);
+    const bool accelerated = !small_step && !first_from_guess;
+    if (accelerated) {
+      En = accelerated_step(acc, E, res);
     } else {
-      if (aa && !first_from_guess) {
-        m.aa.step(m.g.data(), m.x.data());
-      } else if (nesterov && !first_from_guess) {
-        momentum = m.nesterov.extrapolate(m.g, m.x.data()) > 0;
-      } else {
-        m.x.swap(m.g);  // g is rewritten by the next global step
-      }
-      // x solves the system for B unless accelerated
-      const bool accelerated = momentum || (aa && !first_from_guess);
-      En = local_step(m.x.data(), nullptr, m.energy_from_solve && !accelerated);
+      m.x.swap(m.g);  // g is rewritten by the next global step
+      En = local_step(m.x.data(), nullptr, m.energy_from_solve);
       if (first_from_guess && !(En <= E)) {  // the guess's rotations did worse: redo from the targets'
         std::copy(m.x0.begin(), m.x0.end(), m.x.begin());
         local_step(m.x.data());
@@ -218,19 +217,6 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
         if (!s.ok()) return s;
         std::copy(m.g.begin(), m.g.end(), m.x.begin());
         En = local_step(m.x.data());
-      } else if (momentum && !(En <= E)) {  // restart: the plain step G(x) never raises E
-        ++res.rejected_accelerations;
-        momentum = false;
-        m.nesterov.fall_back(m.x);
-        En = local_step(m.x.data());
-      } else if (aa && !first_from_guess && !(En <= E)) {  // safeguard: plain step G(x) never raises E
-        ++res.rejected_accelerations;
-        if (rejected_last) m.aa.reset();  // twice in a row: the window is stale, restart it
-        rejected_last = true;
-        std::copy(m.g.begin(), m.g.end(), m.x.begin());
-        En = local_step(m.x.data());
-      } else {
-        rejected_last = false;
       }
     }
     res.iterations = it + 1;
@@ -248,12 +234,7 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
       break;
     }
     if (m.opts.tolerance > 0 && drop <= m.opts.tolerance * std::max(E + drop, floor)) {
-      // A momentum step can stall where the energy turns; the next
-      // (plain) step decides.
-      if (momentum) {
-        m.nesterov.restart();
-        continue;
-      }
+      if (accelerated && acc.restart_if_momentum()) continue;
       res.converged = true;
       res.stop = ArapStop::EnergyTolerance;
       break;
