@@ -222,7 +222,14 @@ class ArapSolver {
   using Mat = Eigen::Matrix<Scalar, Dim, Dim>;  ///< a rotation
   using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;  ///< positions, #V by Dim
 
-  ArapSolver() = default;
+  /// Empty; info() is NotInitialized until compute() succeeds.
+  ArapSolver();
+  /// Frees the factor.
+  ~ArapSolver();
+  /// Takes the whole solver state (move only: the factor is not copied).
+  ArapSolver(ArapSolver&&);
+  /// Takes the whole solver state.
+  ArapSolver& operator=(ArapSolver&&);
 
   /// V: #V by Dim rest positions. F: #F by 3 (triangles) or #F by 4 (tets,
   /// Dim 3), indices into V. handles: vertex indices fixed to targets in
@@ -236,13 +243,7 @@ class ArapSolver {
       if (Status bad = validate(options); !bad.ok()) return bad;
       if (ready_ && same_problem(V, F, options))  // only the handles or solve-time options differ
         return change_handles(handles, &options);
-      Model trial;
-      Status s = build(V.template cast<double>(), F.template cast<std::int64_t>(), handles, options, trial);
-      if (s.ok()) {
-        std::swap(model_, trial);
-        ready_ = true;
-      }
-      return s;
+      return replace_model(V.template cast<double>(), F.template cast<std::int64_t>(), handles, options);
     });
     return *this;
   }
@@ -389,6 +390,9 @@ class ArapSolver {
   using IndexMatrix = Eigen::Matrix<std::int64_t, Eigen::Dynamic, Eigen::Dynamic>;
   static Status build(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
                       const ArapOptions& o, Model& m);
+  /// build() into a new model, which replaces the current one on success.
+  Status replace_model(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
+                       const ArapOptions& o);
 
   /// Local step at x (rotations warm-started from warm_state where enabled,
   /// which then moves on to them); with B, also the right-hand side
@@ -436,7 +440,10 @@ class ArapSolver {
   /// Rigid motions of the follower components (detail/arap_followers.hpp),
   /// fitted to U's solved rows.
   template <class DerivedU>
-  void move_followers(Eigen::MatrixBase<DerivedU>& U) const;
+  void move_followers(Eigen::MatrixBase<DerivedU>& U);
+  /// Their rotations and translations (into model_.followers), from the
+  /// solved rows read(U, i, d) of the caller's matrix.
+  void fit_followers(double (*read)(const void*, int, int), const void* U);
 
   Model model_;
   Status info_ = Status::not_initialized("ARAP: compute() has not been called");

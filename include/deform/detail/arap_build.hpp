@@ -55,6 +55,29 @@ void ArapSolver<Scalar, Dim>::reserve_bfix(const detail::ArapOperator<Scalar, Di
   vals.reserve(count * Dim);
 }
 
+// The special members are defined here, not in the class, so that
+// deform::compiled's instantiation holds them (and the model's) too.
+template <class Scalar, int Dim>
+ArapSolver<Scalar, Dim>::ArapSolver() = default;
+template <class Scalar, int Dim>
+ArapSolver<Scalar, Dim>::~ArapSolver() = default;
+template <class Scalar, int Dim>
+ArapSolver<Scalar, Dim>::ArapSolver(ArapSolver&&) = default;
+template <class Scalar, int Dim>
+ArapSolver<Scalar, Dim>& ArapSolver<Scalar, Dim>::operator=(ArapSolver&&) = default;
+
+template <class Scalar, int Dim>
+Status ArapSolver<Scalar, Dim>::replace_model(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
+                                              const ArapOptions& o) {
+  Model trial;
+  const Status s = build(V, F, handles, o, trial);
+  if (s.ok()) {
+    std::swap(model_, trial);
+    ready_ = true;
+  }
+  return s;
+}
+
 template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
                                       const ArapOptions& o, Model& m) {

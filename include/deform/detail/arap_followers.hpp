@@ -37,6 +37,9 @@ struct ArapFollowers {
   std::vector<double> weights;
   std::vector<VecD, Eigen::aligned_allocator<VecD>> rest_centroid;  // a_cg per follower
   std::vector<unsigned char> moves;  // per follower: 1 if its picks determine R
+  // per follower: the rigid motion u = R a + t of the last solve (sized by build())
+  std::vector<MatD, Eigen::aligned_allocator<MatD>> rotation;
+  std::vector<VecD, Eigen::aligned_allocator<VecD>> translation;
 
   int count() const { return static_cast<int>(moves.size()); }
   int kept() const {
@@ -77,6 +80,8 @@ struct ArapFollowers {
     // Picks, summed per picked vertex (slot: its place in this follower's list).
     std::vector<std::pair<double, int>> near;
     rest_centroid.resize(nf);
+    rotation.assign(nf, MatD::Identity());
+    translation.assign(nf, VecD::Zero());
     moves.assign(nf, 0);
     source_start.assign(1, 0);
     for (std::size_t f = 0; f < nf; ++f) {

@@ -76,10 +76,7 @@ Status ArapSolver<Scalar, Dim>::change_handles(const std::vector<int>& handles, 
     using RowMatI = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const Eigen::Map<const RowMatD> V(m.V_in.data(), m.n_input, Dim);
     const Eigen::Map<const RowMatI> F(m.F_in.data(), static_cast<Eigen::Index>(m.F_in.size() / m.nv), m.nv);
-    Model trial;
-    const Status s = build(V, F.template cast<std::int64_t>(), handles, o, trial);
-    if (s.ok()) std::swap(model_, trial);
-    return s;
+    return replace_model(V, F.template cast<std::int64_t>(), handles, o);
   }
   // Everything that can throw happens before the factor changes.
   std::vector<unsigned char> free_now = m.free;

@@ -266,23 +266,31 @@ double ArapSolver<Scalar, Dim>::plain_step_length() const {
 }
 
 template <class Scalar, int Dim>
-template <class DerivedU>
-void ArapSolver<Scalar, Dim>::move_followers(Eigen::MatrixBase<DerivedU>& U) const {
-  const Model& m = model_;
-  const auto& fl = m.followers;
-  using MatD = Eigen::Matrix<double, Dim, Dim>;
-  using VecD = Eigen::Matrix<double, Dim, 1>;
-  const auto solved = [&U](int i, int d) { return static_cast<double>(U(i, d)); };
+void ArapSolver<Scalar, Dim>::fit_followers(double (*read)(const void*, int, int), const void* U) {
+  auto& fl = model_.followers;
+  const auto solved = [read, U](int i, int d) { return read(U, i, d); };
   for (int f = 0; f < fl.count(); ++f) {
     if (!fl.moves[f]) continue;
-    MatD M;
-    VecD b_cg;
-    fl.cross_covariance(f, m.V_in.data(), solved, M, b_cg);
-    const MatD R = detail::closest_rotation_double<Dim>(M, RotationMethod::Fast);  // Umeyama eq. (39), s = 1
-    const VecD t = b_cg - R * fl.rest_centroid[f];                                // eq. (40)
+    typename detail::ArapFollowers<Dim>::MatD M;
+    typename detail::ArapFollowers<Dim>::VecD b_cg;
+    fl.cross_covariance(f, model_.V_in.data(), solved, M, b_cg);
+    fl.rotation[f] = detail::closest_rotation_double<Dim>(M, RotationMethod::Fast);  // Umeyama eq. (39), s = 1
+    fl.translation[f] = b_cg - fl.rotation[f] * fl.rest_centroid[f];                 // eq. (40)
+  }
+}
+
+template <class Scalar, int Dim>
+template <class DerivedU>
+void ArapSolver<Scalar, Dim>::move_followers(Eigen::MatrixBase<DerivedU>& U) {
+  fit_followers([](const void* u, int i, int d) { return static_cast<double>(static_cast<const DerivedU*>(u)->coeff(i, d)); },
+                &U.derived());
+  const auto& fl = model_.followers;
+  using VecD = Eigen::Matrix<double, Dim, 1>;
+  for (int f = 0; f < fl.count(); ++f) {
+    if (!fl.moves[f]) continue;
     for (int k = fl.vertex_start[f]; k < fl.vertex_start[f + 1]; ++k) {
       const int v = fl.vertices[k];
-      const VecD u = R * Eigen::Map<const VecD>(&m.V_in[std::size_t(v) * Dim]) + t;
+      const VecD u = fl.rotation[f] * Eigen::Map<const VecD>(&model_.V_in[std::size_t(v) * Dim]) + fl.translation[f];
       for (int d = 0; d < Dim; ++d) U(v, d) = static_cast<typename DerivedU::Scalar>(u[d]);
     }
   }
