@@ -158,12 +158,12 @@ int main(int argc, char** argv) {
   solver.compute(V, F, handles, cli.options);
   if (!solver.info().ok()) return cli::failure("deform-arap", solver.info().message());
   std::fprintf(stderr, "precompute: %.3f s (%d unknown vertices, %s factor)\n", cli::seconds_since(tc),
-               solver.free_vertices(), solver.is_supernodal() ? "supernodal" : "simplicial");
-  if (solver.following_components() > 0 || solver.kept_components() > 0)
+               solver.diagnostics().free_vertices, solver.diagnostics().supernodal ? "supernodal" : "simplicial");
+  if (solver.diagnostics().following_components > 0 || solver.diagnostics().kept_components > 0)
     std::fprintf(stderr, "components without handles: %d followed the geometry nearest them, %d kept in place\n",
-                 solver.following_components(), solver.kept_components());
-  if (solver.unreferenced_vertices() > 0)
-    std::fprintf(stderr, "%d vertices used by no face: written back unchanged\n", solver.unreferenced_vertices());
+                 solver.diagnostics().following_components, solver.diagnostics().kept_components);
+  if (solver.diagnostics().unreferenced_vertices > 0)
+    std::fprintf(stderr, "%d vertices used by no face: written back unchanged\n", solver.diagnostics().unreferenced_vertices);
 
   Eigen::MatrixXd U = V;
   const deform::ArapResult result = solver.solve(targets, U);

@@ -239,7 +239,7 @@ int main(int argc, char** argv) {
                cli.frames, sim.num_particles(), sim.num_clusters(), steps,
                steps ? 1e3 * step_seconds / double(steps) : 0.0, cli.output.c_str(), cli::seconds_since(t0));
   if (cli.implicit)  // the factor's size explains the cost of a step
-    std::fprintf(stderr, "implicit: %d factorization(s), %.3g nonzeros in L\n", sim.factorizations(),
-                 sim.factor_nonzeros());
+    std::fprintf(stderr, "implicit: %d factorization(s), %.3g nonzeros in L\n", sim.diagnostics().factorizations,
+                 sim.diagnostics().factor_nonzeros);
   return 0;
 }

@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
         const char* mname = variant.name;
         std::printf("  %-10s precompute %8.4f s  iteration %8.3f ms  solve floor %8.3f ms  (x%.2f)\n", mname, pre,
                     1e3 * it, 1e3 * floor, ratio);
-        modes.row(kind, nV, mname, pre, it, floor, ratio, solver.factor_nonzeros());
+        modes.row(kind, nV, mname, pre, it, floor, ratio, solver.diagnostics().factor_nonzeros);
         if (it < best_iter) best_iter = it, best = &variant;
         if (&variant == &kVariants[0]) {
           default_iter = it, own_floor = floor, own_ratio = ratio;
@@ -276,7 +276,7 @@ int main(int argc, char** argv) {
           remove_t.push_back(bench::median_time(1, [&] { solver.compute(s.V, s.F, s.h, o); }));
         }
         const double add = bench::median(add_t), remove = bench::median(remove_t);
-        if (!solver.info().ok() || solver.factorizations() != 1) std::printf("  handles: unexpected refactorization\n");
+        if (!solver.info().ok() || solver.diagnostics().factorizations != 1) std::printf("  handles: unexpected refactorization\n");
         handles.row(kind, nV, full, add, remove, add / full, remove / full);
         std::printf("  handles: full compute %.4f s, add one %.4f s (x%.2f), remove one %.4f s (x%.2f)\n", full, add,
                     add / full, remove, remove / full);

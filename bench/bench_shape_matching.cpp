@@ -144,8 +144,8 @@ void implicit_scaling(const bench::Args& a) {
     }
     std::printf("  %7d particles: prefactor %.3f s (L nnz %.3g); %.3f ms/iteration; %d iterations to tol"
                 " (Chebyshev %d)\n",
-                s.num_particles(), tf, s.factor_nonzeros(), 1e3 * t_it, iters[0], iters[1]);
-    csv.row(s.num_particles(), tf, s.factor_nonzeros(), 1e6 * t_it, iters[0], iters[1]);
+                s.num_particles(), tf, s.diagnostics().factor_nonzeros, 1e3 * t_it, iters[0], iters[1]);
+    csv.row(s.num_particles(), tf, s.diagnostics().factor_nonzeros, 1e6 * t_it, iters[0], iters[1]);
   }
 }
 
@@ -602,9 +602,9 @@ void solvers(const bench::Args& a) {
       std::printf("    %-15s set-up %8.1f ms, solver %6.0f B/particle (simulation %5.0f); default step %8.2f ms (%5.1fx explicit, error "
                   "%.1e; all threads %.2f us/particle); to 1e-3 %8.2f ms, to 1e-5 %8.2f ms; global step %.3f "
                   "us/particle-iteration\n",
-                  v.name, 1e3 * setup, s.solver_bytes() / n, heap, 1e3 * t_default, t_default / t_explicit, err_default,
+                  v.name, 1e3 * setup, s.diagnostics().solver_bytes / n, heap, 1e3 * t_default, t_default / t_explicit, err_default,
                   1e6 * t_default_mt / n, 1e3 * to3, 1e3 * to5, global_us);
-      summary.row(n, v.name, 1e3 * setup, s.solver_bytes() / n, heap, global_us, 1e3 * t_explicit, 1e3 * t_default, err_default,
+      summary.row(n, v.name, 1e3 * setup, s.diagnostics().solver_bytes / n, heap, global_us, 1e3 * t_explicit, 1e3 * t_default, err_default,
                   t_default / t_explicit, 1e6 * t_default_mt / n, 1e3 * to3, 1e3 * to5);
     }
   }

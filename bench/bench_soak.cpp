@@ -154,8 +154,8 @@ bool soak_shape_matching(bool implicit, int side, int steps, bench::Csv& csv, be
     else if (P.col(1).minCoeff() < -1e-9) why = "below the ground";
     else if ((P.colwise().maxCoeff() - P.colwise().minCoeff()).norm() > 2 * diag0 || P.col(1).maxCoeff() > 10)
       why = "out of bounds";
-    if (implicit && t == warmup - 1) factorizations = sim.factorizations();
-    if (implicit && t >= warmup && sim.factorizations() != factorizations) why = "refactored";
+    if (implicit && t == warmup - 1) factorizations = sim.diagnostics().factorizations;
+    if (implicit && t >= warmup && sim.diagnostics().factorizations != factorizations) why = "refactored";
     if (t % 1000 == 999) {
       const double e = sim.energy();
       if (!std::isfinite(e)) why = "non-finite energy";
@@ -215,7 +215,7 @@ bool soak_arap(int n_target, int solves, int max_iterations, bench::Csv& csv, be
     else if (!std::isfinite(r.energy) || !std::isfinite(r.initial_energy)) why = "non-finite energy";
     else if (r.iterations != max_iterations) why = "iteration count";
     else if (r.energy > r.initial_energy * (1 + 1e-9) + noise) why = "energy rose above the initial guess's";
-    else if (solver.factorizations() != 1) why = "refactored";
+    else if (solver.diagnostics().factorizations != 1) why = "refactored";
     else
       for (Eigen::Index j = 0; j < nh; ++j)
         if (U.row(handles[static_cast<size_t>(j)]) != P.row(j)) why = "handle off target";

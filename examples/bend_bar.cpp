@@ -68,6 +68,6 @@ int main(int argc, char** argv) {
     std::printf("  frame %d: %3d iterations, energy %.4g, %.3f s -> %s\n", f, r.iterations, r.energy,
                 std::chrono::duration<double>(Clock::now() - t0).count(), path.c_str());
   }
-  std::printf("factorizations: %d (one for all frames)\n", arap.factorizations());
+  std::printf("factorizations: %d (one for all frames)\n", arap.diagnostics().factorizations);
   return 0;
 }

@@ -40,14 +40,14 @@ TEST_CASE("ARAP reuses its factorization across solves") {
   const auto h = arap_test::ends(V, 1e-9, 2.0 - 1e-9);
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h).info().ok());
-  CHECK(solver.factorizations() == 1);
+  CHECK(solver.diagnostics().factorizations == 1);
   Eigen::MatrixXd U = V;
   for (double bend : {0.3, 0.6, 0.9}) {
     const deform::ArapResult r = solver.solve(arap_test::targets(V, h, 1e-9, 0.0, bend, 2.0), U);
     REQUIRE(r.status.ok());
     CHECK(r.iterations > 0);
   }
-  CHECK(solver.factorizations() == 1);
+  CHECK(solver.diagnostics().factorizations == 1);
 }
 
 TEST_CASE("ARAP stops on the tolerance and reports iterations") {
@@ -81,7 +81,7 @@ TEST_CASE("ARAP with every vertex a handle returns the targets") {
   for (int i = 0; i < V.rows(); ++i) all[i] = i;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, all).info().ok());
-  CHECK(solver.free_vertices() == 0);
+  CHECK(solver.diagnostics().free_vertices == 0);
   Eigen::MatrixXd U = Eigen::MatrixXd::Zero(V.rows(), 3);
   const auto r = solver.solve(V, U);
   REQUIRE(r.status.ok());

@@ -35,8 +35,8 @@ TEST_CASE("every CHOLMOD mode and ordering gives the same ARAP result") {
       deform::ArapSolver<double, 3> solver;
       REQUIRE(solver.compute(V, F, handles, o).info().ok());
       // The mode reaches the factor (a split factor is simplicial at this size).
-      if (mode == deform::CholmodMode::Supernodal) CHECK(solver.is_supernodal());
-      if (mode == deform::CholmodMode::Simplicial) CHECK_FALSE(solver.is_supernodal());
+      if (mode == deform::CholmodMode::Supernodal) CHECK(solver.diagnostics().supernodal);
+      if (mode == deform::CholmodMode::Simplicial) CHECK_FALSE(solver.diagnostics().supernodal);
       Eigen::MatrixXd U = V;
       const deform::ArapResult r = solver.solve(P, U);
       REQUIRE(r.status.ok());

@@ -63,7 +63,7 @@ TEST_CASE("ShapeMatchingImplicit steps explicitly exactly like ShapeMatching", "
   }
   CHECK(base.positions() == derived.positions());
   CHECK(base.velocities() == derived.velocities());
-  CHECK(derived.factorizations() == 0);
+  CHECK(derived.diagnostics().factorizations == 0);
 }
 
 TEST_CASE("ShapeMatchingImplicit factors once for a fixed dt and again when k or dt change", "[shape_matching_implicit]") {
@@ -72,19 +72,19 @@ TEST_CASE("ShapeMatchingImplicit factors once for a fixed dt and again when k or
   deform::ShapeMatchingImplicit<double, 3> sim;
   CHECK(sim.prefactor(0.01).code() == deform::StatusCode::NotInitialized);
   REQUIRE(sim.compute(b.x, b.m, b.clusters, o).info().ok());
-  CHECK(sim.factor_nonzeros() == 0);
+  CHECK(sim.diagnostics().factor_nonzeros == 0);
   CHECK(sim.prefactor(-1).code() == deform::StatusCode::InvalidInput);
   REQUIRE(sim.prefactor(0.01).ok());
-  CHECK(sim.factorizations() == 1);
-  CHECK(sim.factor_nonzeros() >= 64);
+  CHECK(sim.diagnostics().factorizations == 1);
+  CHECK(sim.diagnostics().factor_nonzeros >= 64);
   for (int k = 0; k < 20; ++k) REQUIRE(sim.step(0.01).status.ok());
-  CHECK(sim.factorizations() == 1);
+  CHECK(sim.diagnostics().factorizations == 1);
   REQUIRE(sim.step(0.02).status.ok());
-  CHECK(sim.factorizations() == 2);
+  CHECK(sim.diagnostics().factorizations == 2);
   o.stiffness = 2e4;
   REQUIRE(sim.set_options(o).ok());
   REQUIRE(sim.step(0.02).status.ok());
-  CHECK(sim.factorizations() == 3);
+  CHECK(sim.diagnostics().factorizations == 3);
   // it fell onto the ground and rests above it
   CHECK(sim.positions().col(1).minCoeff() >= -0.2 - 1e-9);
 }
@@ -95,7 +95,7 @@ TEST_CASE("ShapeMatchingImplicit refactors when a system setting changes and onl
   deform::ShapeMatchingImplicit<double, 3> sim;
   REQUIRE(sim.compute(b.x, b.m, b.clusters, base).info().ok());
   REQUIRE(sim.step(0.01).status.ok());
-  REQUIRE(sim.factorizations() == 1);
+  REQUIRE(sim.diagnostics().factorizations == 1);
   auto per_step = base;  // none of these shapes the matrix
   per_step.damping = 0.5;
   per_step.max_iterations = 7;
@@ -104,16 +104,16 @@ TEST_CASE("ShapeMatchingImplicit refactors when a system setting changes and onl
   per_step.beta = 0.7;
   REQUIRE(sim.set_options(per_step).ok());
   REQUIRE(sim.step(0.01).status.ok());
-  CHECK(sim.factorizations() == 1);
+  CHECK(sim.diagnostics().factorizations == 1);
   auto per_cluster = per_step;
   per_cluster.cluster_stiffness.assign(b.clusters.size(), base.stiffness);  // same k, a different field value
   CHECK(static_cast<const deform::ShapeMatchingSystem&>(per_cluster) != static_cast<const deform::ShapeMatchingSystem&>(per_step));
   REQUIRE(sim.set_options(per_cluster).ok());
   REQUIRE(sim.step(0.01).status.ok());
-  CHECK(sim.factorizations() == 2);
+  CHECK(sim.diagnostics().factorizations == 2);
   auto stiffer = per_cluster;
   stiffer.cluster_stiffness.assign(b.clusters.size(), 3e4);
   REQUIRE(sim.set_options(stiffer).ok());
   REQUIRE(sim.step(0.01).status.ok());
-  CHECK(sim.factorizations() == 3);
+  CHECK(sim.diagnostics().factorizations == 3);
 }

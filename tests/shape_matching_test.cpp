@@ -228,23 +228,23 @@ TEST_CASE("implicit factor is reused until dt, stiffness or pins change", "[shap
   SM s;
   s.compute(X, Eigen::VectorXd::Ones(n), cl, o);
   REQUIRE(s.info().ok());
-  CHECK(s.factorizations() == 0);
+  CHECK(s.diagnostics().factorizations == 0);
   for (int t = 0; t < 10; ++t) REQUIRE(s.step(0.01).status.ok());
-  CHECK(s.factorizations() == 1);
+  CHECK(s.diagnostics().factorizations == 1);
   REQUIRE(s.step(0.02).status.ok());
-  CHECK(s.factorizations() == 2);
+  CHECK(s.diagnostics().factorizations == 2);
   REQUIRE(s.step(0.02).status.ok());
-  CHECK(s.factorizations() == 2);
+  CHECK(s.diagnostics().factorizations == 2);
   REQUIRE(s.pin(0).ok());
   const Eigen::RowVector3d p0 = s.positions().row(0);
   REQUIRE(s.step(0.02).status.ok());
-  CHECK(s.factorizations() == 3);
+  CHECK(s.diagnostics().factorizations == 3);
   CHECK(s.positions().row(0) == p0);
   o.stiffness = 2e4;
   REQUIRE(s.set_options(o).ok());
   REQUIRE(s.step(0.02).status.ok());
   REQUIRE(s.step(0.02).status.ok());
-  CHECK(s.factorizations() == 4);
+  CHECK(s.diagnostics().factorizations == 4);
 }
 
 TEST_CASE("implicit cantilever sag is consistent across dt and iterations", "[shape_matching]") {

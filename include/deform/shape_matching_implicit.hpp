@@ -26,6 +26,15 @@
 
 namespace deform {
 
+/// What ShapeMatchingImplicit's global-step solver built and did
+/// (ShapeMatchingImplicit::diagnostics()).
+struct ShapeMatchingImplicitDiagnostics {
+  int factorizations = 0;      ///< numeric factorizations so far (steps reuse the factor until k, the pins or dt change)
+  double factor_nonzeros = 0;  ///< nonzeros of the implicit factor L (0 before the first factorization)
+  double solver_bytes = 0;     ///< bytes held by the solver: the factor and the assembled matrices (12 bytes a
+                               ///< nonzero), or the matrix-free system and the CG workspace
+};
+
 /// ShapeMatching with both integrators: ShapeMatchingIntegrator::Implicit is
 /// accepted by compute() and set_options(), and steps minimise the
 /// incremental potential by local/global iterations over one prefactored
@@ -64,19 +73,24 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
       return ensure_factor(dt);
     });
   }
-  /// Numeric factorizations done so far (steps reuse the factor until k, the
-  /// pins or dt change).
-  int factorizations() const noexcept { return llt_.factorizations(); }
-  /// Nonzeros of the implicit factor L (0 before the first factorization).
-  double factor_nonzeros() const noexcept { return llt_.factorizations() > 0 ? llt_.factor_nonzeros() : 0.0; }
-  /// Bytes held by the global step's solver: the factor and the assembled
-  /// matrices (12 bytes a nonzero: value and row index), or the matrix-free
-  /// system and the CG workspace.
-  double solver_bytes() const noexcept {
-    if (built_ == ShapeMatchingSolver::ConjugateGradient) return double(system_.memory_bytes() + cg_.memory_bytes());
-    const double sparse = 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
-    return factor_nonzeros() * 12.0 + sparse;
+  /// What the global step's solver built and did (factorizations, fill, memory).
+  ShapeMatchingImplicitDiagnostics diagnostics() const noexcept {
+    ShapeMatchingImplicitDiagnostics d;
+    d.factorizations = llt_.factorizations();
+    d.factor_nonzeros = d.factorizations > 0 ? llt_.factor_nonzeros() : 0.0;
+    if (built_ == ShapeMatchingSolver::ConjugateGradient) {
+      d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes());
+    } else {
+      d.solver_bytes = d.factor_nonzeros * 12.0 + 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
+    }
+    return d;
   }
+  /// @cond DEPRECATED
+  // The accessors before diagnostics(), kept for one release (docs/migration.md).
+  [[deprecated("use diagnostics().factorizations")]] int factorizations() const noexcept { return diagnostics().factorizations; }
+  [[deprecated("use diagnostics().factor_nonzeros")]] double factor_nonzeros() const noexcept { return diagnostics().factor_nonzeros; }
+  [[deprecated("use diagnostics().solver_bytes")]] double solver_bytes() const noexcept { return diagnostics().solver_bytes; }
+  /// @endcond
 
  private:
   using Base::cluster_k;

@@ -22,8 +22,8 @@ std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::M
   o.displacement_tolerance = 0;
   deform::ArapSolver<Scalar, 3> solver;
   REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
-  REQUIRE(solver.is_supernodal() == (o.cholmod_mode == deform::CholmodMode::Supernodal));
-  REQUIRE(solver.split_factor() == o.parallel);
+  REQUIRE(solver.diagnostics().supernodal == (o.cholmod_mode == deform::CholmodMode::Supernodal));
+  REQUIRE(solver.diagnostics().split_factor == o.parallel);
   const CountCholmodAllocations cholmod_counter;
   std::vector<long> counts;
   auto counted_solve = [&](const MatX& targets) {
@@ -43,7 +43,7 @@ std::vector<long> allocations_per_solve(const Eigen::MatrixXd& V, const Eigen::M
   Eigen::MatrixXd P2(P.rows() + 1, 3);
   P2 << P, V.row(extra_handle) + Eigen::RowVector3d(0, 0, 0.2);
   REQUIRE(solver.update_handles(h2).info().ok());
-  REQUIRE(solver.row_updates() == 1);
+  REQUIRE(solver.diagnostics().row_updates == 1);
   counted_solve(P2.cast<Scalar>());
   return counts;
 }

@@ -51,7 +51,7 @@ void check_still_solves(ArapSolver<double, 3>& solver, const Scene& s, const Bar
   const BarSolve now = solve_bar(solver, s);
   CHECK(now.iterations == before.iterations);
   CHECK(now.U == before.U);
-  CHECK(solver.factorizations() == 1);
+  CHECK(solver.diagnostics().factorizations == 1);
 }
 
 }  // namespace
@@ -264,10 +264,10 @@ TEST_CASE("ARAP: an unreferenced vertex is no error in any mode and keeps its ro
     ArapOptions o;
     o.unhandled_components = mode;
     REQUIRE(solver.compute(V, s.F, s.h, o).info().ok());
-    CHECK(solver.unreferenced_vertices() == 1);
+    CHECK(solver.diagnostics().unreferenced_vertices == 1);
     CHECK(mentions(solver.info(), "1 vertices referenced by no simplex"));
-    CHECK(solver.kept_components() == 0);
-    CHECK(solver.following_components() == 0);
+    CHECK(solver.diagnostics().kept_components == 0);
+    CHECK(solver.diagnostics().following_components == 0);
     Eigen::MatrixXd U = V;
     U(lonely, 0) = 0.125;  // whatever the caller had there stays
     const Eigen::RowVector3d before = U.row(lonely);
@@ -296,7 +296,7 @@ TEST_CASE("ARAP: degenerate triangles are skipped and counted") {
   if (c_free) V.row(c) = 0.5 * (V.row(a) + V.row(b));  // collinear: zero area
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, s.F, s.h).info().ok());
-  CHECK(solver.degenerate_simplices() >= 1 + (c_free ? 1 : 0));
+  CHECK(solver.diagnostics().degenerate_simplices >= 1 + (c_free ? 1 : 0));
   CHECK(mentions(solver.info(), "degenerate"));
   CHECK(mentions(solver.info(), "F row 4"));
   Eigen::MatrixXd U = V;

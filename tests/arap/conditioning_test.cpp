@@ -33,7 +33,7 @@ TEST_CASE("ARAP: plain solves on needle triangles report the energy of U and nev
     o.max_iterations = 50;
     ArapSolver<double, 2> solver;
     REQUIRE(solver.compute(V2, F, h, o).info().ok());
-    REQUIRE(solver.degenerate_simplices() == 0);
+    REQUIRE(solver.diagnostics().degenerate_simplices == 0);
     Eigen::MatrixXd U = V2;
     const deform::ArapResult r = solver.solve(P, U);
     REQUIRE(r.status.ok());
@@ -96,7 +96,7 @@ TEST_CASE("ARAP: a 3D triangle mesh in any units solves as the same mesh at unit
     INFO("scale " << scale);
     ArapSolver<double, 3> solver;
     REQUIRE(solver.compute(V * scale, F, h, o).info().ok());
-    CHECK(solver.degenerate_simplices() == 0);
+    CHECK(solver.diagnostics().degenerate_simplices == 0);
     Eigen::MatrixXd U = V * scale;
     REQUIRE(solver.solve(P * scale, U).status.ok());
     CHECK((U / scale - U1).cwiseAbs().maxCoeff() <= 1e-9);

@@ -45,7 +45,7 @@ double compare_with_fresh(ArapSolver<double, 3>& solver, const TubeScene& s, con
   REQUIRE(r2.status.ok());
   CHECK(r1.iterations == r2.iterations);
   CHECK(r1.energy == Approx(r2.energy).epsilon(1e-9));
-  CHECK(solver.free_vertices() == fresh.free_vertices());
+  CHECK(solver.diagnostics().free_vertices == fresh.diagnostics().free_vertices);
   return (U1 - U2).cwiseAbs().maxCoeff();
 }
 
@@ -80,15 +80,15 @@ TEST_CASE("ARAP: adding and removing handles updates the factor rows, same resul
       o.cholmod_mode = mode;
       ArapSolver<double, 3> solver;
       s.compute(solver, o);
-      const int free0 = solver.free_vertices();
+      const int free0 = solver.diagnostics().free_vertices;
 
       // One more handle, through compute() with the same mesh and options.
       std::vector<int> more = s.h;
       more.push_back(middle_vertices(s.V, 1)[0]);
       REQUIRE(solver.compute(s.V, s.F, more, o).info().ok());
-      CHECK(solver.factorizations() == 1);
-      CHECK(solver.row_updates() == 1);
-      CHECK(solver.free_vertices() == free0 - 1);
+      CHECK(solver.diagnostics().factorizations == 1);
+      CHECK(solver.diagnostics().row_updates == 1);
+      CHECK(solver.diagnostics().free_vertices == free0 - 1);
       CHECK(compare_with_fresh(solver, s, more, o) < 1e-9);
 
       // Several at once: five added, the last added one and three end handles removed.
@@ -96,14 +96,14 @@ TEST_CASE("ARAP: adding and removing handles updates the factor rows, same resul
       const std::vector<int> mid = middle_vertices(s.V, 6);  // mid[0] is the one added above
       mixed.insert(mixed.end(), mid.begin() + 1, mid.end());
       REQUIRE(solver.update_handles(mixed).info().ok());
-      CHECK(solver.factorizations() == 1);
-      CHECK(solver.row_updates() > 1);
+      CHECK(solver.diagnostics().factorizations == 1);
+      CHECK(solver.diagnostics().row_updates > 1);
       CHECK(compare_with_fresh(solver, s, mixed, o) < 1e-9);
 
       // Back to the original set.
       REQUIRE(solver.update_handles(s.h).info().ok());
-      CHECK(solver.factorizations() == 1);
-      CHECK(solver.free_vertices() == free0);
+      CHECK(solver.diagnostics().factorizations == 1);
+      CHECK(solver.diagnostics().free_vertices == free0);
       CHECK(compare_with_fresh(solver, s, s.h, o) < 1e-9);
     }
   }
@@ -120,12 +120,12 @@ TEST_CASE("ARAP: a handle change that cannot be a row update falls back to a ful
     if (std::abs(s.V(i, 0) - 2.0) < 1.0) many.push_back(static_cast<int>(i));
   REQUIRE(many.size() > s.h.size() + 100);
   REQUIRE(solver.update_handles(many).info().ok());
-  CHECK(solver.row_updates() == 0);  // a new factor
+  CHECK(solver.diagnostics().row_updates == 0);  // a new factor
   CHECK(compare_with_fresh(solver, s, many, o) < 1e-9);
   // Different options that shape the factor: compute() rebuilds too.
   o.energy = ArapEnergy::Spokes;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
-  CHECK(solver.row_updates() == 0);
+  CHECK(solver.diagnostics().row_updates == 0);
   CHECK(compare_with_fresh(solver, s, s.h, o) < 1e-9);
 }
 
@@ -153,8 +153,8 @@ TEST_CASE("ARAP: a failed handle change names the problem and keeps the previous
   const auto r = solver.solve(P, after);
   REQUIRE(r.status.ok());
   CHECK(after == before);  // bit for bit: same factor, same handles
-  CHECK(solver.factorizations() == 1);
-  CHECK(solver.row_updates() == 0);
+  CHECK(solver.diagnostics().factorizations == 1);
+  CHECK(solver.diagnostics().row_updates == 0);
 
   ArapSolver<double, 3> unready;
   CHECK(unready.update_handles(s.h).info().code() == StatusCode::NotInitialized);
@@ -172,15 +172,15 @@ TEST_CASE("ARAP: a handle on a kept-in-place component brings it into the proble
   o.max_iterations = 10;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, a.h, o).info().ok());
-  const int free_one = solver.free_vertices();
+  const int free_one = solver.diagnostics().free_vertices;
   std::vector<int> both = a.h;
   for (int v : a.h) both.push_back(v + static_cast<int>(n));
   REQUIRE(solver.compute(V, F, both, o).info().ok());
-  CHECK(solver.free_vertices() == 2 * free_one);
-  CHECK(solver.row_updates() == 0);
+  CHECK(solver.diagnostics().free_vertices == 2 * free_one);
+  CHECK(solver.diagnostics().row_updates == 0);
   // And back: the second copy loses its handles and is kept in place again.
   REQUIRE(solver.compute(V, F, a.h, o).info().ok());
-  CHECK(solver.free_vertices() == free_one);
+  CHECK(solver.diagnostics().free_vertices == free_one);
   CHECK(solver.info().message().find("kept 1 components") != std::string::npos);
 }
 

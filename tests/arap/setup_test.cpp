@@ -47,9 +47,9 @@ struct Scene {
 bool kept_factor(const Scene& s, const ArapOptions& changed) {
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.first, ArapOptions{}).info().ok());
-  REQUIRE(solver.row_updates() == 0);
+  REQUIRE(solver.diagnostics().row_updates == 0);
   REQUIRE(solver.compute(s.V, s.F, s.second, changed).info().ok());
-  return solver.row_updates() > 0;
+  return solver.diagnostics().row_updates > 0;
 }
 
 }  // namespace

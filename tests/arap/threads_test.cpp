@@ -17,9 +17,9 @@ void compute_on_one_and_two_threads(const DV& V, const Eigen::MatrixXi& F, const
   o.parallel = true;
   o.threads = 2;
   REQUIRE(two.compute(V, F, h, o).info().ok());
-  CHECK_FALSE(one.split_factor());
+  CHECK_FALSE(one.diagnostics().split_factor);
 #ifdef _OPENMP
-  CHECK(two.split_factor());
+  CHECK(two.diagnostics().split_factor);
 #endif
 }
 
@@ -117,7 +117,7 @@ TEST_CASE("ARAP: two threads give the one-thread result with a ROI, a kept-in-pl
     P.row(static_cast<Eigen::Index>(k)) = V.row(h2[k]) + Eigen::RowVector3d(0, 0, V(h2[k], 0) > 1 ? 0.4 : 0.0);
   REQUIRE(one.update_handles(h2).info().ok());
   REQUIRE(two.update_handles(h2).info().ok());
-  CHECK(two.factorizations() == 1);
-  CHECK(two.row_updates() == 2);
+  CHECK(two.diagnostics().factorizations == 1);
+  CHECK(two.diagnostics().row_updates == 2);
   compare();
 }

@@ -89,8 +89,8 @@ void teapot_follows(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, ArapEner
   o.max_iterations = 30;
   ArapSolver<Scalar, 3> solver;
   REQUIRE(solver.compute(V.cast<Scalar>(), F, h, o).info().ok());
-  CHECK(solver.following_components() == 3);
-  CHECK(solver.kept_components() == 0);
+  CHECK(solver.diagnostics().following_components == 3);
+  CHECK(solver.diagnostics().kept_components == 0);
   CHECK(mentions(solver.info(), "3 components without handles follow"));
   MatX U = V.cast<Scalar>();
   const auto r = solver.solve(P, U);
@@ -161,7 +161,7 @@ TEST_CASE("ARAP: a follower moves by the rigid fit of its nearest vertices' moti
   TwoBars s = two_bars();
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
-  REQUIRE(solver.following_components() == 1);
+  REQUIRE(solver.diagnostics().following_components == 1);
   Eigen::MatrixXd U = s.V;
   REQUIRE(solver.solve(s.P, U).status.ok());
   // Its motion is rigid and it stays next to the solved bar.
@@ -177,7 +177,7 @@ TEST_CASE("ARAP: a follower moves by the rigid fit of its nearest vertices' moti
   ArapOptions o;
   o.unhandled_components = ArapUnhandledComponents::KeepInPlace;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
-  CHECK(solver.kept_components() == 1);
+  CHECK(solver.diagnostics().kept_components == 1);
   U = s.V;
   REQUIRE(solver.solve(s.P, U).status.ok());
   CHECK(U.bottomRows(s.V.rows() - s.n) == s.patch());
@@ -205,8 +205,8 @@ TEST_CASE("ARAP: a follower whose nearest vertices are collinear stays in place,
   P << V.row(0), V.row(m - 1) + Eigen::RowVector3d(0, 0.1, 0), V.row(m);
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, F, h).info().ok());
-  CHECK(solver.following_components() == 0);
-  CHECK(solver.kept_components() == 1);
+  CHECK(solver.diagnostics().following_components == 0);
+  CHECK(solver.diagnostics().kept_components == 1);
   CHECK(mentions(solver.info(), "1 kept in place (the vertices nearest them are collinear"));
   Eigen::MatrixXd U = V;
   REQUIRE(solver.solve(P, U).status.ok());
@@ -219,14 +219,14 @@ TEST_CASE("ARAP: with an ROI, a follower inside it follows and a component outsi
   for (Eigen::Index i = 0; i < s.V.rows(); ++i) o.roi.push_back(static_cast<int>(i));
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
-  CHECK(solver.following_components() == 1);
+  CHECK(solver.diagnostics().following_components == 1);
   Eigen::MatrixXd U = s.V;
   REQUIRE(solver.solve(s.P, U).status.ok());
   CHECK((U.bottomRows(s.V.rows() - s.n) - s.patch()).norm() > 0.1);
   // ROI = the bar: the patch is outside it, so anchored where U has it.
   o.roi.resize(static_cast<std::size_t>(s.n));
   REQUIRE(solver.compute(s.V, s.F, s.h, o).info().ok());
-  CHECK(solver.following_components() == 0);
+  CHECK(solver.diagnostics().following_components == 0);
   U = s.V;
   U.bottomRows(s.V.rows() - s.n).array() += 0.5;
   const Eigen::MatrixXd second = U.bottomRows(s.V.rows() - s.n);
@@ -238,17 +238,17 @@ TEST_CASE("ARAP: a handle placed on a follower makes it a solved component, and 
   TwoBars s = two_bars();
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
-  REQUIRE(solver.following_components() == 1);
+  REQUIRE(solver.diagnostics().following_components == 1);
   std::vector<int> h = s.h;
   h.push_back(static_cast<int>(s.n));  // a vertex of the second bar
   REQUIRE(solver.update_handles(h).info().ok());
-  CHECK(solver.following_components() == 0);
+  CHECK(solver.diagnostics().following_components == 0);
   Eigen::MatrixXd P(s.P.rows() + 1, 3);
   P << s.P, s.V.row(s.n);
   Eigen::MatrixXd U = s.V;
   REQUIRE(solver.solve(P, U).status.ok());
   REQUIRE(solver.update_handles(s.h).info().ok());
-  CHECK(solver.following_components() == 1);
+  CHECK(solver.diagnostics().following_components == 1);
 }
 
 TEST_CASE("ARAP: unreferenced vertices keep their rows bit for bit unless they are handles, float and double") {
@@ -266,7 +266,7 @@ TEST_CASE("ARAP: unreferenced vertices keep their rows bit for bit unless they a
     o.energy = energy;
     ArapSolver<double, 3> solver;
     REQUIRE(solver.compute(V, s.F, h, o).info().ok());
-    CHECK(solver.unreferenced_vertices() == 3);
+    CHECK(solver.diagnostics().unreferenced_vertices == 3);
     Eigen::MatrixXd U = V;
     U.row(first) << 0.1, 0.2, 0.3;  // the caller's rows, not the rest pose
     const Eigen::MatrixXd before = U;

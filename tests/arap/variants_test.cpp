@@ -50,7 +50,7 @@ TEST_CASE("ARAP on tets: rigid motions for every energy, bending is monotone") {
   o.max_iterations = 40;
   ArapSolver<double, 3> solver;
   REQUIRE(solver.compute(V, T, h, o).info().ok());
-  CHECK(solver.cells() == T.rows());
+  CHECK(solver.diagnostics().cells == T.rows());
   Eigen::MatrixXd U = V;
   const auto r = solver.solve(arap_test::targets(V, h, 1e-9, 0.8, 0.6, 3.0), U);
   REQUIRE(r.status.ok());
@@ -297,7 +297,7 @@ TEST_CASE("ARAP L-BFGS and Nesterov: rigid handle motions stay rigid, switching 
     o.acceleration = acceleration;
     o.lbfgs_memory = 6;
     REQUIRE(switched.compute(V, F, h, o).info().ok());
-    CHECK(switched.factorizations() == 1);
+    CHECK(switched.diagnostics().factorizations == 1);
     ArapSolver<double, 3> fresh;
     REQUIRE(fresh.compute(V, F, h, o).info().ok());
     Eigen::MatrixXd Us = V, Uf = V;
@@ -341,8 +341,8 @@ TEST_CASE("ARAP ROI: outside vertices stay, the factor is of the ROI's size, sam
   REQUIRE(local.compute(V, F, h, o).info().ok());
   // Unknowns: the ROI less its handles; the system adds only the rings of
   // fixed vertices whose cells reach them.
-  CHECK(local.free_vertices() == static_cast<int>(roi.size() - h.size()));
-  CHECK(local.system_size() < 0.6 * static_cast<double>(V.rows()));
+  CHECK(local.diagnostics().free_vertices == static_cast<int>(roi.size() - h.size()));
+  CHECK(local.diagnostics().system_size < 0.6 * static_cast<double>(V.rows()));
   Eigen::MatrixXd U = V;
   const auto r = local.solve(P, U);
   REQUIRE(r.status.ok());

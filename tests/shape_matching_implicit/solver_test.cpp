@@ -196,12 +196,12 @@ TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and
   CHECK(r.solver == ShapeMatchingSolver::ConjugateGradient);
   CHECK(r.cg_iterations > 0);
   CHECK(r.cg_iterations <= o.max_iterations * o.cg_iterations);
-  CHECK(lattice.factorizations() == 0);
-  CHECK(lattice.solver_bytes() < 1024.0 * big.rows());  // linear: no factor
+  CHECK(lattice.diagnostics().factorizations == 0);
+  CHECK(lattice.diagnostics().solver_bytes < 1024.0 * big.rows());  // linear: no factor
   const auto rf = few.step(1.0 / 60);
   REQUIRE(rf.status.ok());
   CHECK(rf.solver == ShapeMatchingSolver::Direct);
-  CHECK(few.factorizations() == 1);
+  CHECK(few.diagnostics().factorizations == 1);
 }
 
 TEST_CASE("a bad cg_iterations is refused and the state kept", "[shape_matching_implicit]") {
