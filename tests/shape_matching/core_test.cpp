@@ -1,3 +1,7 @@
+// ShapeMatching: bad input, degenerate clusters, momentum in free flight, the
+// implicit factor's reuse and energy, resting contact and sleeping, pins and
+// plasticity, the cluster builders, 2D float, the lattice fast summation, and
+// a body at rest far from the origin.
 #include <catch2/catch.hpp>
 
 #include <Eigen/Geometry>
