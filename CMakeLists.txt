@@ -52,7 +52,7 @@ list(TRANSFORM DEFORM_COMPILED_SOURCES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 # and exporting the given libraries' usage requirements.
 function(deform_add_compiled name)
   add_library(${name} STATIC ${DEFORM_COMPILED_SOURCES})
-  target_compile_definitions(${name} PUBLIC DEFORM_EXTERN_TEMPLATES)
+  target_compile_definitions(${name} INTERFACE DEFORM_EXTERN_TEMPLATES)  # its own sources define the members
   target_link_libraries(${name} PUBLIC ${ARGN})
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()

@@ -11,42 +11,28 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/SparseCore>
-#include <Eigen/StdVector>
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <cstdint>
-#include <functional>
 #include <limits>
-#include <numeric>
-#include <string>
-#include <tuple>
-#include <type_traits>
-#include <utility>
+#include <memory>
 #include <vector>
 
 #include "deform/arap_options.hpp"
-#include "deform/cholmod_mode.hpp"
-#include "deform/detail/arap_model.hpp"
-#include "deform/detail/cotangent.hpp"
+#include "deform/detail/dense_view.hpp"
 #include "deform/detail/guard.hpp"
-#include "deform/detail/parallel.hpp"
-#include "deform/mesh/checks.hpp"
-#include "deform/procrustes.hpp"
 #include "deform/status.hpp"
 
 namespace deform {
 
 namespace detail {
-
-/// Threads of a solver: one thread-count rule for the library (resolve_threads),
-/// at most kMaxThreads (the local step's parts).
-constexpr int kArapMaxThreads = 64;
-inline int arap_thread_count(const ArapOptions& o) {
-  return std::min(resolve_threads(o.parallel, o.threads), kArapMaxThreads);
-}
-
+// Defined by the stages (deform::compiled holds them instantiated).
+template <class Scalar, int Dim, class Options>
+struct ArapModel;
+template <class Scalar, int Dim>
+struct ArapWorkspace;
+template <class Scalar, int Dim>
+struct ArapOperator;
+template <class Scalar, int Dim>
+struct WarmRotations;
 }  // namespace detail
 
 /// ARAP deformation of a triangle mesh (Dim 2 or 3) or tet mesh (Dim 3).
@@ -65,9 +51,9 @@ class ArapSolver {
   /// Frees the factor.
   ~ArapSolver();
   /// Takes the whole solver state (move only: the factor is not copied).
-  ArapSolver(ArapSolver&&);
+  ArapSolver(ArapSolver&&) noexcept;
   /// Takes the whole solver state.
-  ArapSolver& operator=(ArapSolver&&);
+  ArapSolver& operator=(ArapSolver&&) noexcept;
 
   /// V: #V by Dim rest positions. F: #F by 3 (triangles) or #F by 4 (tets,
   /// Dim 3), indices into V. handles: vertex indices fixed to targets in
@@ -79,7 +65,7 @@ class ArapSolver {
                       const std::vector<int>& handles, const ArapOptions& options = {}) noexcept {
     info_ = detail::guarded([&] {
       if (Status bad = validate(options); !bad.ok()) return bad;
-      if (ready_ && same_problem(V, F, options))  // only the handles or solve-time options differ
+      if (ready_ && same_problem(detail::DenseReader(V), detail::DenseReader(F), options))  // only the handles or solve-time options differ
         return change_handles(handles, &options);
       return replace_model(V.template cast<double>(), F.template cast<std::int64_t>(), handles, options);
     });
@@ -116,7 +102,7 @@ class ArapSolver {
   template <class DerivedP, class DerivedU>
   ArapResult solve(const Eigen::MatrixBase<DerivedP>& handle_positions, Eigen::MatrixBase<DerivedU>& U) noexcept {
     ArapResult result;
-    result.status = detail::guarded([&] { return run(handle_positions, U, result); });
+    result.status = detail::guarded([&] { return run(detail::DenseReader(handle_positions), detail::DenseWriter(U), result); });
     return result;
   }
   /// Overload for temporaries such as Eigen::Map or a block.
@@ -129,42 +115,12 @@ class ArapSolver {
   /// problem. NaN if the solver is not ready or U has the wrong shape.
   template <class DerivedU>
   double energy(const Eigen::MatrixBase<DerivedU>& U) const noexcept {
-    double e = std::numeric_limits<double>::quiet_NaN();
-    if (!ready_ || U.rows() != model_.n_input || U.cols() != Dim) return e;
-    detail::guarded([&] {  // out of memory: NaN
-      const auto& op = model_.op;
-      std::vector<Scalar> x(static_cast<std::size_t>(op.n) * Dim);
-      for (int i = 0; i < op.n; ++i)  // less the first row: the energy is the same, and a float x keeps its precision
-        for (int d = 0; d < Dim; ++d)
-          x[i * Dim + d] = static_cast<Scalar>(static_cast<double>(U(model_.act2glob[i], d)) -
-                                               static_cast<double>(U(model_.act2glob[0], d)));
-      detail::WarmRotations<Scalar, Dim> warm;
-      warm.reset(static_cast<std::size_t>(op.n_cells));
-      e = evaluate(x.data(), warm, nullptr, nullptr);
-      return Status::Ok();
-    });
-    return e;
+    return energy_of(detail::DenseReader(U));
   }
 
   /// Counts and flags of the current model and factor (what compute() built,
   /// what handle changes did).
-  ArapDiagnostics diagnostics() const noexcept {
-    ArapDiagnostics d;
-    const auto& m = model_;
-    d.factorizations = m.llt.factorizations();
-    d.row_updates = m.llt.row_modifications();
-    d.free_vertices = m.n_free;
-    d.cells = m.op.n_cells;
-    d.system_size = m.op.n;
-    d.degenerate_simplices = m.degenerate;
-    d.unreferenced_vertices = m.unreferenced;
-    d.following_components = m.followers.count() - m.followers.kept();
-    d.kept_components = m.kept_in_place;
-    d.supernodal = m.llt.is_supernodal();
-    d.split_factor = m.llt.is_split();
-    d.factor_nonzeros = d.factorizations > 0 ? m.llt.factor_nonzeros() : 0.0;  // CHOLMOD reports -1 before
-    return d;
-  }
+  ArapDiagnostics diagnostics() const noexcept;
   /// @cond DEPRECATED
   // The accessors before diagnostics(), kept for one release (docs/migration.md).
   [[deprecated("use diagnostics().factorizations")]] int factorizations() const noexcept { return diagnostics().factorizations; }
@@ -181,15 +137,10 @@ class ArapSolver {
   [[deprecated("use diagnostics().factor_nonzeros")]] double factor_nonzeros() const noexcept { return diagnostics().factor_nonzeros; }
   /// @endcond
   /// Reciprocal condition estimate of the factored system (CHOLMOD's, from the diagonal).
-  double rcond() noexcept { return model_.llt.rcond(); }
+  double rcond() noexcept;
   /// Bench hook: one global step (a CHOLMOD solve with Dim right-hand sides)
   /// on the last right-hand side, the floor of an iteration's cost.
-  Status repeat_global_step() noexcept {
-    return detail::guarded([&] {
-      if (!ready_ || model_.op.n == 0) return Status::not_initialized("ARAP: nothing to solve");
-      return global_step();
-    });
-  }
+  Status repeat_global_step() noexcept;
 
  private:
   /// Cells from which the local step runs on the option's threads: below,
@@ -199,7 +150,6 @@ class ArapSolver {
   /// Vertices from which compute() starts the worker threads (a vertex
   /// cell per vertex, two triangles per vertex with Elements).
   static constexpr int kThreadsFrom = kParallelLocalStepFrom / 2;
-  static constexpr int kMaxThreads = detail::kArapMaxThreads;
 
   using Workspace = detail::ArapWorkspace<Scalar, Dim>;
   using Model = detail::ArapModel<Scalar, Dim, ArapOptions>;
@@ -219,8 +169,7 @@ class ArapSolver {
   static Status index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of);
 
   /// Same mesh and an equal ArapSetup as the model.
-  template <class DerivedV, class DerivedF>
-  bool same_problem(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F, const ArapOptions& o) const;
+  bool same_problem(const detail::DenseReader& V, const detail::DenseReader& F, const ArapOptions& o) const;
 
   /// New handles for the current mesh: row updates of the factor, or a full
   /// build from the stored mesh when they do not suffice. new_options, if
@@ -259,8 +208,7 @@ class ArapSolver {
 
   /// solve(): reads the targets P and the guess U into the model, iterates,
   /// writes U.
-  template <class DerivedP, class DerivedU>
-  Status run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res);
+  Status run(const detail::DenseReader& P, const detail::DenseWriter& U, ArapResult& res);
 
   /// The iteration of solve() on the model's x (the guess, handles at their
   /// targets; with guess_start, g holds the guess with U's handle rows), with
@@ -282,29 +230,33 @@ class ArapSolver {
 
   /// Rigid motions of the follower components (detail/arap_followers.hpp),
   /// fitted to U's solved rows.
-  template <class DerivedU>
-  void move_followers(Eigen::MatrixBase<DerivedU>& U);
-  /// Their rotations and translations (into model_.followers), from the
-  /// solved rows read(U, i, d) of the caller's matrix.
-  void fit_followers(double (*read)(const void*, int, int), const void* U);
+  void move_followers(const detail::DenseWriter& U);
+  /// energy(): U (#V by Dim) less its first active row, with fresh rotations.
+  double energy_of(const detail::DenseReader& U) const noexcept;
 
-  Model model_;
+  std::unique_ptr<Model> model_;  // set by the first successful compute()
   Status info_ = Status::not_initialized("ARAP: compute() has not been called");
   bool ready_ = false;
 };
 
 }  // namespace deform
 
+#ifndef DEFORM_EXTERN_TEMPLATES
+// The members, defined by the stages in order of use. deform::compiled holds
+// them instantiated (src/arap_*.cpp), so that a translation unit built with
+// it parses none of them.
+#include "deform/procrustes.hpp"
+#include "deform/mesh/checks.hpp"
+#include "deform/detail/arap_model.hpp"
+#include "deform/detail/cotangent.hpp"
+#include "deform/detail/parallel.hpp"
 #define DEFORM_ARAP_HPP_DECLARED
-// The stages, in order of use (each defines ArapSolver members):
 #include "deform/detail/arap_build.hpp"       // compute(): weights, components, ROI, assembly, factor
 #include "deform/detail/arap_handles.hpp"     // update_handles(): factor row updates
 #include "deform/detail/arap_local_step.hpp"  // rotations and right-hand side
 #include "deform/detail/arap_solve.hpp"       // solve(): the iteration, acceleration, stop rules
-
-#ifdef DEFORM_EXTERN_TEMPLATES
-// deform::compiled holds these instantiations (src/arap_*.cpp): a translation
-// unit built with it compiles none of ArapSolver's members.
+#include "deform/detail/arap_queries.hpp"     // energy(), diagnostics(), rcond()
+#else
 namespace deform {
 extern template class ArapSolver<float, 2>;
 extern template class ArapSolver<float, 3>;

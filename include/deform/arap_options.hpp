@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "deform/cholmod_mode.hpp"
-#include "deform/procrustes.hpp"
+#include "deform/procrustes_options.hpp"
 #include "deform/status.hpp"
 
 namespace deform {

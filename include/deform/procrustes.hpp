@@ -35,30 +35,10 @@
 #include "deform/detail/parallel.hpp"
 #include "deform/detail/rotation_kernels.hpp"
 #include "deform/detail/rotation_simd.hpp"
+#include "deform/procrustes_options.hpp"
 #include "deform/status.hpp"
 
 namespace deform {
-
-/// How the closest rotation is computed (see the file comment for accuracy).
-enum class RotationMethod {
-  JacobiSvd,     ///< Eigen::JacobiSVD with the sign fix: the reference
-  Fast,          ///< the library's fastest method that meets the accuracy bar
-  HornJacobi,    ///< Horn's quaternion via cyclic Jacobi on the 4x4
-  QcpUnchecked,  ///< QCP without certificate/fallback: approximate
-  Mueller        ///< Mueller et al. 2016, 20 iterations from identity: approximate
-};
-
-/// Short name, e.g. "Fast" (bench output).
-inline const char* to_string(RotationMethod m) {
-  switch (m) {
-    case RotationMethod::JacobiSvd: return "JacobiSvd";
-    case RotationMethod::Fast: return "Fast";
-    case RotationMethod::HornJacobi: return "HornJacobi";
-    case RotationMethod::QcpUnchecked: return "QcpUnchecked";
-    case RotationMethod::Mueller: return "Mueller";
-  }
-  return "Unknown";
-}
 
 namespace detail {
 

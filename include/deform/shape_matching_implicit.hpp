@@ -77,7 +77,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   ShapeMatchingImplicitDiagnostics diagnostics() const noexcept {
     ShapeMatchingImplicitDiagnostics d;
     d.factorizations = llt_.factorizations();
-    d.factor_nonzeros = d.factorizations > 0 ? llt_.factor_nonzeros() : 0.0;
+    d.factor_nonzeros = llt_.factor_nonzeros();
     if (built_ == ShapeMatchingSolver::ConjugateGradient) {
       d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes());
     } else {

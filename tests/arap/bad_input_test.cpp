@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <deform/io/obj.hpp>
+#include <deform/mesh/checks.hpp>
 
 #include <fstream>
 

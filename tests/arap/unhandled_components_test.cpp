@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <deform/io/obj.hpp>
+#include <deform/mesh/checks.hpp>
 
 #include <fstream>
 

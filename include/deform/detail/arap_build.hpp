@@ -61,18 +61,25 @@ template <class Scalar, int Dim>
 ArapSolver<Scalar, Dim>::ArapSolver() = default;
 template <class Scalar, int Dim>
 ArapSolver<Scalar, Dim>::~ArapSolver() = default;
+// A moved-from solver is not ready: it holds no model.
 template <class Scalar, int Dim>
-ArapSolver<Scalar, Dim>::ArapSolver(ArapSolver&&) = default;
+ArapSolver<Scalar, Dim>::ArapSolver(ArapSolver&& o) noexcept
+    : model_(std::move(o.model_)), info_(std::move(o.info_)), ready_(std::exchange(o.ready_, false)) {}
 template <class Scalar, int Dim>
-ArapSolver<Scalar, Dim>& ArapSolver<Scalar, Dim>::operator=(ArapSolver&&) = default;
+ArapSolver<Scalar, Dim>& ArapSolver<Scalar, Dim>::operator=(ArapSolver&& o) noexcept {
+  model_ = std::move(o.model_);
+  info_ = std::move(o.info_);
+  ready_ = std::exchange(o.ready_, false);
+  return *this;
+}
 
 template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::replace_model(const Eigen::MatrixXd& V, const IndexMatrix& F, const std::vector<int>& handles,
                                               const ArapOptions& o) {
-  Model trial;
-  const Status s = build(V, F, handles, o, trial);
+  auto trial = std::make_unique<Model>();
+  const Status s = build(V, F, handles, o, *trial);
   if (s.ok()) {
-    std::swap(model_, trial);
+    model_ = std::move(trial);
     ready_ = true;
   }
   return s;

@@ -27,26 +27,25 @@ Status ArapSolver<Scalar, Dim>::index_handles(const std::vector<int>& handles, i
 }
 
 template <class Scalar, int Dim>
-template <class DerivedV, class DerivedF>
-bool ArapSolver<Scalar, Dim>::same_problem(const Eigen::MatrixBase<DerivedV>& V, const Eigen::MatrixBase<DerivedF>& F,
+bool ArapSolver<Scalar, Dim>::same_problem(const detail::DenseReader& V, const detail::DenseReader& F,
                                            const ArapOptions& o) const {
-  const Model& m = model_;
+  const Model& m = *model_;
   if (static_cast<const ArapSetup&>(o) != static_cast<const ArapSetup&>(m.opts)) return false;
   if (V.rows() != m.n_input || V.cols() != Dim || F.cols() != m.nv ||
       static_cast<std::size_t>(F.rows()) * static_cast<std::size_t>(m.nv) != m.F_in.size())
     return false;
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     for (int d = 0; d < Dim; ++d)
-      if (static_cast<double>(V(i, d)) != m.V_in[static_cast<std::size_t>(i) * Dim + d]) return false;
+      if (V.at(i, d) != m.V_in[static_cast<std::size_t>(i) * Dim + d]) return false;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int c = 0; c < m.nv; ++c)
-      if (F(f, c) != m.F_in[static_cast<std::size_t>(f) * m.nv + c]) return false;
+      if (F.at(f, c) != static_cast<double>(m.F_in[static_cast<std::size_t>(f) * m.nv + c])) return false;
   return true;
 }
 
 template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::change_handles(const std::vector<int>& handles, const ArapOptions* new_options) {
-  Model& m = model_;
+  Model& m = *model_;
   const ArapOptions& o = new_options ? *new_options : m.opts;
   std::vector<int> handle_of;
   const Status hs = index_handles(handles, m.n_input, handle_of);

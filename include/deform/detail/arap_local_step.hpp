@@ -14,7 +14,7 @@ namespace deform {
 template <class Scalar, int Dim>
 double ArapSolver<Scalar, Dim>::evaluate(const Scalar* x, detail::WarmRotations<Scalar, Dim>& warm_state, double* B, Workspace* ws,
                                   double* grad, bool solved) const {
-  const Model& m = model_;
+  const Model& m = *model_;
   const auto& op = m.op;
   const RotationMethod method = m.opts.rotation_method;
   const bool warm = m.opts.warm_start_rotations && method == RotationMethod::Fast;
@@ -75,7 +75,7 @@ double ArapSolver<Scalar, Dim>::evaluate(const Scalar* x, detail::WarmRotations<
   if (m.threads > 1 && op.n_cells >= kParallelLocalStepFrom) {
     const int T = m.threads;
     const std::size_t nd = static_cast<std::size_t>(op.n) * Dim;
-    double partial[kMaxThreads] = {};
+    double partial[detail::kArapMaxThreads] = {};
     auto rows_of = [&](int t, int& i0, int& i1) {
       i0 = static_cast<int>(static_cast<long>(op.n) * t / T);
       i1 = static_cast<int>(static_cast<long>(op.n) * (t + 1) / T);
@@ -133,7 +133,7 @@ double ArapSolver<Scalar, Dim>::evaluate(const Scalar* x, detail::WarmRotations<
 
 template <class Scalar, int Dim>
 double ArapSolver<Scalar, Dim>::local_step(const Scalar* at, double* grad, bool solved) {
-  Model& m = model_;
+  Model& m = *model_;
   if (!grad && m.opts.acceleration == ArapAcceleration::Lbfgs) grad = m.lbfgs.gradient();
   return evaluate(at, m.warm, m.B.data(), &m.ws, grad, solved);
 }

@@ -4,6 +4,7 @@
 // detail/ needs no public header).
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -13,9 +14,18 @@
 #include "deform/detail/arap_nesterov.hpp"
 #include "deform/detail/arap_operator.hpp"
 #include "deform/detail/cholmod.hpp"
+#include "deform/detail/parallel.hpp"
 
 namespace deform {
 namespace detail {
+
+/// Threads of a solver: one thread-count rule for the library (resolve_threads),
+/// at most kArapMaxThreads (the local step's parts).
+constexpr int kArapMaxThreads = 64;
+template <class Options>
+int arap_thread_count(const Options& o) {
+  return std::min(resolve_threads(o.parallel, o.threads), kArapMaxThreads);
+}
 
 /// Per-thread right-hand-side buffers of evaluate(); zero between calls.
 template <class Scalar, int Dim>

@@ -13,7 +13,7 @@ namespace deform {
 
 template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::global_step() {
-  Model& m = model_;
+  Model& m = *model_;
   if constexpr (std::is_same_v<Scalar, double>) {
     return m.llt.solve_interleaved(m.B.data(), m.g.data(), Dim);
   } else {
@@ -24,11 +24,10 @@ Status ArapSolver<Scalar, Dim>::global_step() {
 }
 
 template <class Scalar, int Dim>
-template <class DerivedP, class DerivedU>
-Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen::MatrixBase<DerivedU>& U, ArapResult& res) {
+Status ArapSolver<Scalar, Dim>::run(const detail::DenseReader& P, const detail::DenseWriter& U, ArapResult& res) {
   using std::to_string;
   if (!ready_) return Status::not_initialized("ARAP: solve() before a successful compute()");
-  Model& m = model_;
+  Model& m = *model_;
   const Eigen::Index nh = static_cast<Eigen::Index>(m.handles.size());
   if (P.rows() != nh || P.cols() != Dim)
     return Status::invalid_input("ARAP: handle_positions must be " + to_string(nh) + " by " + to_string(Dim) + ", got " +
@@ -38,7 +37,7 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
                                  to_string(U.rows()) + " by " + to_string(U.cols()));
   for (Eigen::Index h = 0; h < nh; ++h)
     for (int d = 0; d < Dim; ++d)
-      if (!std::isfinite(static_cast<double>(P(h, d))))
+      if (!std::isfinite(P.at(h, d)))
         return Status::invalid_input("ARAP: handle_positions(" + to_string(h) + ", " + to_string(d) + ") is not finite");
   const auto& op = m.op;
   const int n = op.n;
@@ -52,18 +51,18 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   int n_fixed = 0;
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < Dim; ++d)
-      if (!std::isfinite(static_cast<double>(U(m.act2glob[i], d))))
+      if (!std::isfinite(U.at(m.act2glob[i], d)))
         return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
                                      ") is not finite");
   for (Eigen::Index h = 0; h < nh; ++h)
     if (m.handle_act[h] >= 0) {
       ++n_fixed;
-      for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(P(h, d));
+      for (int d = 0; d < Dim; ++d) origin[d] += P.at(h, d);
     }
   for (int i = 0; i < n; ++i)
     if (!m.free[i] && m.handle_of[m.act2glob[i]] < 0) {
       ++n_fixed;
-      for (int d = 0; d < Dim; ++d) origin[d] += static_cast<double>(U(m.act2glob[i], d));
+      for (int d = 0; d < Dim; ++d) origin[d] += U.at(m.act2glob[i], d);
     }
   for (int d = 0; d < Dim && n_fixed > 0; ++d) origin[d] /= n_fixed;
   // Initial guess from U; handles at their targets. The other fixed rows
@@ -71,14 +70,14 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < Dim; ++d) {
-      m.x[i * Dim + d] = internal(static_cast<double>(U(m.act2glob[i], d)), d);
+      m.x[i * Dim + d] = internal(U.at(m.act2glob[i], d), d);
       if (!std::isfinite(static_cast<double>(m.x[i * Dim + d])))  // a float Scalar's range
         return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
                                      ") is out of range");
     }
   for (Eigen::Index h = 0; h < nh; ++h)
     if (m.handle_act[h] >= 0)
-      for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = internal(static_cast<double>(P(h, d)), d);
+      for (int d = 0; d < Dim; ++d) m.x[m.handle_act[h] * Dim + d] = internal(P.at(h, d), d);
   // FromGuess: the first local step sees U as passed in, handle rows too
   // (g is scratch until the first global step).
   bool guess_start = false;
@@ -89,7 +88,7 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
       const int a = m.handle_act[h];
       if (a < 0) continue;
       for (int d = 0; d < Dim; ++d) {
-        const Scalar u = internal(static_cast<double>(U(m.handles[h], d)), d);
+        const Scalar u = internal(U.at(m.handles[h], d), d);
         finite = finite && std::isfinite(static_cast<double>(u));
         guess_start = guess_start || u != m.x[a * Dim + d];
         m.g[a * Dim + d] = u;
@@ -102,16 +101,16 @@ Status ArapSolver<Scalar, Dim>::run(const Eigen::MatrixBase<DerivedP>& P, Eigen:
   for (int i = 0; i < n; ++i)
     if (m.free[i])
       for (int d = 0; d < Dim; ++d)
-        U(m.act2glob[i], d) = static_cast<typename DerivedU::Scalar>(static_cast<double>(m.x[i * Dim + d]) + origin[d]);
+        U.set(m.act2glob[i], d, static_cast<double>(m.x[i * Dim + d]) + origin[d]);
   for (Eigen::Index h = 0; h < nh; ++h)
-    for (int d = 0; d < Dim; ++d) U(m.handles[h], d) = static_cast<typename DerivedU::Scalar>(P(h, d));
+    for (int d = 0; d < Dim; ++d) U.set(m.handles[h], d, P.at(h, d));
   move_followers(U);
   return Status::Ok();
 }
 
 template <class Scalar, int Dim>
 Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
-  Model& m = model_;
+  Model& m = *model_;
   const auto& op = m.op;
   const int n = op.n;
   // bfix, on the rows it touches: fixed rows' positions, and free rows
@@ -153,7 +152,7 @@ Status ArapSolver<Scalar, Dim>::iterate(bool guess_start, ArapResult& res) {
 template <class Scalar, int Dim>
 template <class Accelerator>
 double ArapSolver<Scalar, Dim>::accelerated_step(Accelerator& acc, double E, ArapResult& res) {
-  Model& m = model_;
+  Model& m = *model_;
   detail::ArapTrial<Scalar> trial;
   if (acc.propose(m.x, m.g, E, trial)) {
     do {
@@ -173,7 +172,7 @@ double ArapSolver<Scalar, Dim>::accelerated_step(Accelerator& acc, double E, Ara
 template <class Scalar, int Dim>
 template <class Accelerator>
 Status ArapSolver<Scalar, Dim>::iterate_with(Accelerator& acc, bool guess_start, ArapResult& res) {
-  Model& m = model_;
+  Model& m = *model_;
   const auto& op = m.op;
   const int n = op.n;
   acc.start();
@@ -252,7 +251,7 @@ Status ArapSolver<Scalar, Dim>::iterate_with(Accelerator& acc, bool guess_start,
 
 template <class Scalar, int Dim>
 double ArapSolver<Scalar, Dim>::plain_step_length() const {
-  const Model& m = model_;
+  const Model& m = *model_;
   double worst = 0;
   for (int i = 0; i < m.op.n; ++i) {
     double d2 = 0;
@@ -266,32 +265,24 @@ double ArapSolver<Scalar, Dim>::plain_step_length() const {
 }
 
 template <class Scalar, int Dim>
-void ArapSolver<Scalar, Dim>::fit_followers(double (*read)(const void*, int, int), const void* U) {
-  auto& fl = model_.followers;
-  const auto solved = [read, U](int i, int d) { return read(U, i, d); };
+void ArapSolver<Scalar, Dim>::move_followers(const detail::DenseWriter& U) {
+  auto& fl = model_->followers;
+  const auto solved = [&U](int i, int d) { return U.at(i, d); };
+  using VecD = Eigen::Matrix<double, Dim, 1>;
   for (int f = 0; f < fl.count(); ++f) {
     if (!fl.moves[f]) continue;
     typename detail::ArapFollowers<Dim>::MatD M;
-    typename detail::ArapFollowers<Dim>::VecD b_cg;
-    fl.cross_covariance(f, model_.V_in.data(), solved, M, b_cg);
+    VecD b_cg;
+    fl.cross_covariance(f, model_->V_in.data(), solved, M, b_cg);
     fl.rotation[f] = detail::closest_rotation_double<Dim>(M, RotationMethod::Fast);  // Umeyama eq. (39), s = 1
     fl.translation[f] = b_cg - fl.rotation[f] * fl.rest_centroid[f];                 // eq. (40)
   }
-}
-
-template <class Scalar, int Dim>
-template <class DerivedU>
-void ArapSolver<Scalar, Dim>::move_followers(Eigen::MatrixBase<DerivedU>& U) {
-  fit_followers([](const void* u, int i, int d) { return static_cast<double>(static_cast<const DerivedU*>(u)->coeff(i, d)); },
-                &U.derived());
-  const auto& fl = model_.followers;
-  using VecD = Eigen::Matrix<double, Dim, 1>;
   for (int f = 0; f < fl.count(); ++f) {
     if (!fl.moves[f]) continue;
     for (int k = fl.vertex_start[f]; k < fl.vertex_start[f + 1]; ++k) {
       const int v = fl.vertices[k];
-      const VecD u = fl.rotation[f] * Eigen::Map<const VecD>(&model_.V_in[std::size_t(v) * Dim]) + fl.translation[f];
-      for (int d = 0; d < Dim; ++d) U(v, d) = static_cast<typename DerivedU::Scalar>(u[d]);
+      const VecD u = fl.rotation[f] * Eigen::Map<const VecD>(&model_->V_in[std::size_t(v) * Dim]) + fl.translation[f];
+      for (int d = 0; d < Dim; ++d) U.set(v, d, u[d]);
     }
   }
 }

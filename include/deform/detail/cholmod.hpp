@@ -203,8 +203,9 @@ class CholmodLLT {
   /// CHOLMOD's cheap reciprocal condition estimate from the factor's
   /// diagonal ((min/max of diag L)^2, or min/max of |D|); 0 if not ready.
   double rcond() noexcept { return ready() ? cholmod_rcond(factor_, &common_) : 0.0; }
-  /// Nonzeros in the factor L (fill), for reports.
-  double factor_nonzeros() const noexcept { return common_.lnz; }
+  /// Nonzeros in the factor L (fill), for reports; 0 until a factorization
+  /// (CHOLMOD's count is -1 then).
+  double factor_nonzeros() const noexcept { return factorizations() > 0 && common_.lnz > 0 ? common_.lnz : 0.0; }
 
   /// Solves A X = B. B and X are n by k, column-major and contiguous. After
   /// the first call with a given k, no memory is allocated.
