@@ -610,6 +610,83 @@ void solvers(const bench::Args& a) {
   }
 }
 
+
+// ---------------------------------------------------------------------------
+// Where Auto should switch from the direct factor to CG, below the solver
+// section's sizes: what a user's small body costs under each, with default
+// options otherwise (k = 1e5, lattice clusters of half-width 1, 1 thread).
+// Free: one step from a block twisted by 1 rad, dt = 1/30 (set-up = compute
+// + first step, then the median step, and its error against the converged
+// step). Contact: the block dropped from 0.05 m onto the ground, 60 steps at
+// dt = 1/60 from a fresh compute (set-up included).
+void auto_threshold(const bench::Args& a) {
+  using deform::ShapeMatchingSolver;
+  const std::vector<int> sides = a.quick() ? std::vector<int>{6, 10} : std::vector<int>{6, 8, 10, 13, 16, 20};
+  const double k = 1e5, h = 0.02;
+  bench::Csv csv(a.out + "/sm_auto_threshold.csv",
+                 "particles,solver,free_setup_ms,free_step_ms,free_error,contact_ms_60_steps,contact_rest_height");
+  std::printf("\n[auto threshold] k = 1e5, w = 1, 1 thread; free: twisted block, dt = 1/30; contact: 60 steps at 1/60\n");
+  for (int side : sides) {
+    const Body b = lattice_body(side, side, side, h, 1);
+    const int n = static_cast<int>(b.X.rows());
+    const Eigen::VectorXd m = Eigen::VectorXd::Ones(n);
+    const Eigen::MatrixXd P = twisted_block(b.X, 1.0);
+    ShapeMatchingOptions base;
+    base.integrator = ShapeMatchingIntegrator::Implicit;
+    base.stiffness = k;
+    base.threads = 1;
+    Eigen::MatrixXd ref;
+    {
+      ShapeMatchingOptions conv = base;
+      conv.solver = ShapeMatchingSolver::Direct;
+      conv.max_iterations = 3000;
+      conv.tolerance = 1e-12;
+      SM r;
+      r.compute_lattice(b.X, m, h, 1, conv);
+      r.set_positions(P);
+      r.step(1.0 / 30);
+      ref = r.positions();
+    }
+    const double disp = (ref - P).rowwise().norm().maxCoeff();
+    const int repeats = 5;
+    for (ShapeMatchingSolver solver : {ShapeMatchingSolver::Direct, ShapeMatchingSolver::ConjugateGradient}) {
+      ShapeMatchingOptions o = base;
+      o.solver = solver;
+      SM s;
+      auto t0 = bench::Clock::now();
+      s.compute_lattice(b.X, m, h, 1, o);
+      s.set_positions(P);
+      s.step(1.0 / 30);
+      const double setup = bench::seconds_since(t0);
+      const double err = (s.positions() - ref).rowwise().norm().maxCoeff() / disp;
+      std::vector<double> ts;
+      for (int r = 0; r < repeats; ++r) {
+        s.set_positions(P);
+        s.set_velocities(Eigen::MatrixXd::Zero(n, 3));
+        t0 = bench::Clock::now();
+        s.step(1.0 / 30);
+        ts.push_back(bench::seconds_since(t0));
+      }
+      const double t_step = bench::median(ts);
+      ShapeMatchingOptions oc = o;
+      oc.ground = true;
+      oc.damping = 1.0;
+      Eigen::MatrixXd lifted = b.X;
+      lifted.col(1).array() += 0.05;
+      SM c;
+      t0 = bench::Clock::now();
+      c.compute_lattice(lifted, m, h, 1, oc);
+      for (int t = 0; t < 60; ++t) c.step(1.0 / 60);
+      const double t_contact = bench::seconds_since(t0);
+      const double rest = c.positions().col(1).maxCoeff() - c.positions().col(1).minCoeff();
+      const char* name = solver == ShapeMatchingSolver::Direct ? "direct" : "cg";
+      std::printf("  %5d particles %-6s free: set-up %7.2f ms, step %7.2f ms (error %.1e); contact: 60 steps %8.1f ms (height %.4f)\n",
+                  n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, rest);
+      csv.row(n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, rest);
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -624,5 +701,6 @@ int main(int argc, char** argv) {
   if (a.runs("stability")) stability_map(a);
   if (a.runs("contact")) contact(a);
   if (a.runs("solvers")) solvers(a);
+  if (a.runs("auto_threshold")) auto_threshold(a);
   return 0;
 }

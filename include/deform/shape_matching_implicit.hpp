@@ -79,7 +79,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     d.factorizations = llt_.factorizations();
     d.factor_nonzeros = llt_.factor_nonzeros();
     if (built_ == ShapeMatchingSolver::ConjugateGradient) {
-      d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes());
+      d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes() + column_cg_.memory_bytes());
     } else {
       d.solver_bytes = d.factor_nonzeros * 12.0 + 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
     }
@@ -167,7 +167,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
   detail::MatrixFreeSystem<Dim> system_;
   detail::ColumnwiseCG<Dim> cg_;
-  Eigen::MatrixXd column_rhs_, column_x_;  // one column of A^-1 through the CG (contact solves)
+  detail::ColumnwiseCG<1> column_cg_;  // one column of A^-1 (contact solves)
   int cg_iterations_ = 0;                  // CG iterations of the step in progress
   /// Contact solves with CG: relative residual and iteration cap (their
   /// columns enter the contact forces, so they are solved to rounding).

@@ -29,6 +29,8 @@ class ColumnwiseCG {
     r_.assign(m, 0.0), z_.assign(m, 0.0), p_.assign(m, 0.0), q_.assign(m, 0.0);
     partial_.assign(static_cast<std::size_t>(n / kChunk + 1), 0.0);
   }
+  /// Rows of the workspace (0 before resize()).
+  int rows() const noexcept { return n_; }
   std::size_t memory_bytes() const noexcept {
     return sizeof(double) * (r_.size() + z_.size() + p_.size() + q_.size() + partial_.size());
   }

@@ -82,45 +82,50 @@ class MatrixFreeSystem {
   /// y = A x on the free rows, 0 on the pinned ones (x's pinned rows are the
   /// fixed values, whose coupling enters the free rows). x, y: #P by Dim,
   /// column-major.
-  void apply(const double* x, double* y) {
+  void apply(const double* x, double* y) { apply_columns<Dim>(x, y); }
+
+  /// apply() on Cols columns (#P by Cols, column-major, Cols <= Dim): A acts
+  /// on each coordinate alike, so a column of A^-1 needs one column's CG.
+  template <int Cols>
+  void apply_columns(const double* x, double* y) {
     const int n = n_;
     if (use_lattice_) {
       // each particle owns its cell, so the gathers and scatters split freely
-      double* g = grid_.input(Dim);
+      double* g = grid_.input(Cols);
       parallel_for(n, threads_, [&](int i) {
-        for (int d = 0; d < Dim; ++d) g[std::size_t(grid_.cell(i)) * Dim + d] = w_[i] * x[std::size_t(d) * n + i];
+        for (int d = 0; d < Cols; ++d) g[std::size_t(grid_.cell(i)) * Cols + d] = w_[i] * x[std::size_t(d) * n + i];
       });
-      const double* S = grid_.sum(Dim, threads_);  // sum_j w_j x_j over each region
+      const double* S = grid_.sum(Cols, threads_);  // sum_j w_j x_j over each region
       parallel_for(n, threads_, [&](int c) {
-        for (int d = 0; d < Dim; ++d) centroid_[std::size_t(c) * Dim + d] = k_over_W_[c] * S[std::size_t(grid_.cell(c)) * Dim + d];
+        for (int d = 0; d < Cols; ++d) centroid_[std::size_t(c) * Cols + d] = k_over_W_[c] * S[std::size_t(grid_.cell(c)) * Cols + d];
       });
-      g = grid_.input(Dim);
+      g = grid_.input(Cols);
       parallel_for(n, threads_, [&](int c) {
-        for (int d = 0; d < Dim; ++d) g[std::size_t(grid_.cell(c)) * Dim + d] = centroid_[std::size_t(c) * Dim + d];
+        for (int d = 0; d < Cols; ++d) g[std::size_t(grid_.cell(c)) * Cols + d] = centroid_[std::size_t(c) * Cols + d];
       });
-      const double* T = grid_.sum(Dim, threads_);  // sum_c k_c xcm_c over the regions holding each cell
+      const double* T = grid_.sum(Cols, threads_);  // sum_c k_c xcm_c over the regions holding each cell
       parallel_for(n, threads_, [&](int i) {
-        for (int d = 0; d < Dim; ++d)
+        for (int d = 0; d < Cols; ++d)
           y[std::size_t(d) * n + i] =
-              pinned_[i] ? 0.0 : self_[i] * x[std::size_t(d) * n + i] - w_[i] * T[std::size_t(grid_.cell(i)) * Dim + d];
+              pinned_[i] ? 0.0 : self_[i] * x[std::size_t(d) * n + i] - w_[i] * T[std::size_t(grid_.cell(i)) * Cols + d];
       });
       return;
     }
     parallel_for(lists_.clusters, threads_, [&](int c) {
-      double s[Dim] = {};
+      double s[Cols] = {};
       for (int j = lists_.offset[c]; j < lists_.offset[c + 1]; ++j) {
         const int m = lists_.member[j];
-        for (int d = 0; d < Dim; ++d) s[d] += w_[m] * x[std::size_t(d) * n + m];
+        for (int d = 0; d < Cols; ++d) s[d] += w_[m] * x[std::size_t(d) * n + m];
       }
-      for (int d = 0; d < Dim; ++d) centroid_[std::size_t(c) * Dim + d] = k_over_W_[c] * s[d];
+      for (int d = 0; d < Cols; ++d) centroid_[std::size_t(c) * Cols + d] = k_over_W_[c] * s[d];
     });
     parallel_for(n, threads_, [&](int i) {
-      double t[Dim] = {};
+      double t[Cols] = {};
       for (int s = lists_.pinc_offset[i]; s < lists_.pinc_offset[i + 1]; ++s) {
         const int c = lists_.inc_cluster[lists_.pinc[s]];
-        for (int d = 0; d < Dim; ++d) t[d] += centroid_[std::size_t(c) * Dim + d];
+        for (int d = 0; d < Cols; ++d) t[d] += centroid_[std::size_t(c) * Cols + d];
       }
-      for (int d = 0; d < Dim; ++d)
+      for (int d = 0; d < Cols; ++d)
         y[std::size_t(d) * n + i] = pinned_[i] ? 0.0 : self_[i] * x[std::size_t(d) * n + i] - w_[i] * t[d];
     });
   }
@@ -141,6 +146,20 @@ class MatrixFreeSystem {
   std::vector<double> centroid_;  // k_c xcm_c per cluster, #C by Dim row-major
   std::vector<char> pinned_;
   LatticeSums<double, Dim> grid_;
+};
+
+/// A MatrixFreeSystem seen as one column: the operator of ColumnwiseCG<1>.
+template <int Dim>
+class OneColumnSystem {
+ public:
+  explicit OneColumnSystem(MatrixFreeSystem<Dim>& system) noexcept : system_(&system) {}
+  void apply(const double* x, double* y) { system_->template apply_columns<1>(x, y); }
+  const double* diagonal() const noexcept { return system_->diagonal(); }
+  const char* fixed() const noexcept { return system_->fixed(); }
+  int threads() const noexcept { return system_->threads(); }
+
+ private:
+  MatrixFreeSystem<Dim>* system_;
 };
 
 }  // namespace deform::detail

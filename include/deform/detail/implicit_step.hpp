@@ -213,16 +213,13 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
   system_.set_threads(threads_);  // set_options() may have changed them
   auto solve_column = [&](const double* e, double* c) {
     if (direct) return llt_.solve(e, c, 1);
-    // one column through the Dim-column CG: the other columns are zero
-    column_rhs_.setZero();
-    column_rhs_.col(0) = Eigen::Map<const Eigen::VectorXd>(e, n_);
-    column_x_.setZero();
-    Status st = solve_exact(column_rhs_.data(), column_x_.data());
-    Eigen::Map<Eigen::VectorXd>(c, n_) = column_x_.col(0);
-    return st;
+    std::fill(c, c + n_, 0.0);  // A acts on each coordinate alike: one column's CG
+    detail::OneColumnSystem<Dim> column(system_);
+    cg_iterations_ += column_cg_.solve(column, e, c, kContactSolveIterations, kContactSolveTolerance).iterations;
+    return Status::Ok();
   };
   auto solve_all = [&](const double* b, double* x) { return solve_exact(b, x); };
-  if (!direct && half_spaces_.count() > 0) column_rhs_.resize(n_, Dim), column_x_.resize(n_, Dim);
+  if (!direct && half_spaces_.count() > 0 && column_cg_.rows() != n_) column_cg_.resize(n_);
   // Anderson (Peng et al. 2018, Alg. 2) needs a potential: Rigid goals, no
   // plastic flow, no contact force (friction has none; a pushing contact
   // turns it off for the rest of the step).
