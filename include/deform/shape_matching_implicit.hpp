@@ -50,18 +50,22 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using Base::num_clusters;
 
   /// Auto picks ConjugateGradient for lattice clusters from this many
-  /// particles on. Below it the factor's set-up is small, and contact, which
-  /// costs one CG solve per touching particle under CG, stays cheap; the
-  /// crossover in step cost alone is below 8,000 particles, where the bench
-  /// starts (docs/shape_matching.md#solvers).
+  /// particles on. Below it the factor's set-up is small
+  /// (docs/shape_matching.md#solvers).
   static constexpr int kConjugateGradientFrom = 4096;
+  /// With contact planes (ground or planes), Auto keeps the direct factor
+  /// up to this many particles: each contact round needs an exact global
+  /// solve, which the factor gives in two triangular solves and CG in
+  /// hundreds of iterations (measured 4-11x over 60 resting steps at
+  /// 216-8,000 particles; larger bodies were not measured).
+  static constexpr int kDirectInContactUpTo = 8000;
 
   /// The solver implicit steps use with the current options: Direct or
   /// ConjugateGradient (what Auto resolves to).
   ShapeMatchingSolver solver_in_use() const noexcept {
     if (opt_.solver != ShapeMatchingSolver::Auto) return opt_.solver;
-    return lattice_.enabled() && n_ >= kConjugateGradientFrom ? ShapeMatchingSolver::ConjugateGradient
-                                                              : ShapeMatchingSolver::Direct;
+    const int from = this->plane_n_.empty() ? kConjugateGradientFrom : kDirectInContactUpTo + 1;
+    return lattice_.enabled() && n_ >= from ? ShapeMatchingSolver::ConjugateGradient : ShapeMatchingSolver::Direct;
   }
 
   /// Factors (Direct) or builds (ConjugateGradient) the implicit system for

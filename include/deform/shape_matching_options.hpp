@@ -53,7 +53,8 @@ enum class ShapeMatchingAcceleration {
 enum class ShapeMatchingSolver {
   /// ConjugateGradient for lattice clusters (compute_lattice with one
   /// particle per cell) from ShapeMatchingImplicit::kConjugateGradientFrom
-  /// particles on, else Direct.
+  /// particles on (with contact planes, above kDirectInContactUpTo), else
+  /// Direct.
   Auto,
   /// CHOLMOD's sparse Cholesky factor of A, reused until k, the pins or dt
   /// change: exact global steps; fill grows like #P^(4/3) for 3D lattices.

@@ -204,6 +204,45 @@ TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and
   CHECK(few.diagnostics().factorizations == 1);
 }
 
+TEST_CASE("Auto keeps the direct factor for mid-size lattices in contact, and switches with the planes", "[shape_matching_implicit]") {
+  using Sim = deform::ShapeMatchingImplicit<double, 3>;
+  auto o = converged(ShapeMatchingSolver::Auto);
+  o.max_iterations = 2;
+  int side = 2;
+  while (side * side * side < Sim::kConjugateGradientFrom) ++side;
+  REQUIRE(side * side * side <= Sim::kDirectInContactUpTo);
+  const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(side, side, side), kSpacing);
+  Sim sim;
+  o.ground = true;
+  o.ground_height = -1.0;  // below the body: no particle touches yet
+  REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
+  CHECK(sim.solver_in_use() == ShapeMatchingSolver::Direct);
+  auto r = sim.step(1.0 / 60);
+  REQUIRE(r.status.ok());
+  CHECK(r.solver == ShapeMatchingSolver::Direct);
+  CHECK(sim.diagnostics().factorizations == 1);
+  o.ground = false;  // no plane left: CG from the next step on
+  REQUIRE(sim.set_options(o).ok());
+  CHECK(sim.solver_in_use() == ShapeMatchingSolver::ConjugateGradient);
+  r = sim.step(1.0 / 60);
+  REQUIRE(r.status.ok());
+  CHECK(r.solver == ShapeMatchingSolver::ConjugateGradient);
+  CHECK(r.cg_iterations > 0);
+  o.planes.push_back({});  // a plane through the origin below the body: the factor again
+  o.planes.back().offset = -1.0;
+  REQUIRE(sim.set_options(o).ok());
+  r = sim.step(1.0 / 60);
+  REQUIRE(r.status.ok());
+  CHECK(r.solver == ShapeMatchingSolver::Direct);
+  // above the bound, contact or not: CG
+  int big = side;
+  while (big * big * big <= Sim::kDirectInContactUpTo) ++big;
+  const Eigen::MatrixXd x1 = deform::lattice_points<3>(Eigen::Vector3i(big, big, big), kSpacing);
+  Sim large;
+  REQUIRE(large.compute_lattice(x1, Eigen::VectorXd::Ones(x1.rows()), kSpacing, 1, o).info().ok());
+  CHECK(large.solver_in_use() == ShapeMatchingSolver::ConjugateGradient);
+}
+
 TEST_CASE("a bad cg_iterations is refused and the state kept", "[shape_matching_implicit]") {
   auto o = converged(ShapeMatchingSolver::ConjugateGradient);
   const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(3, 3, 3), kSpacing);
