@@ -174,13 +174,28 @@ TEST_CASE("CG steps in contact rest like the direct factor's", "[shape_matching_
   CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-6 * diagonal(4));
 }
 
-TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and says so", "[shape_matching_implicit]") {
-  using Sim = deform::ShapeMatchingImplicit<double, 3>;
+namespace {
+
+// A cube lattice of the fewest particles above `below` (side^3 > below).
+Eigen::MatrixXd cube_above(int below) {
+  int side = 2;
+  while (side * side * side <= below) ++side;
+  return deform::lattice_points<3>(Eigen::Vector3i(side, side, side), kSpacing);
+}
+
+// Auto's options with two iterations a step: enough to see which solver runs.
+deform::ShapeMatchingOptions auto_two_iterations() {
   auto o = converged(ShapeMatchingSolver::Auto);
   o.max_iterations = 2;
-  int side = 2;
-  while (side * side * side < Sim::kConjugateGradientFrom) ++side;
-  const Eigen::MatrixXd big = deform::lattice_points<3>(Eigen::Vector3i(side, side, side), kSpacing);
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and says so", "[shape_matching_implicit]") {
+  using Sim = deform::ShapeMatchingImplicit<double, 3>;
+  const auto o = auto_two_iterations();
+  const Eigen::MatrixXd big = cube_above(Sim::kConjugateGradientFrom - 1);
   const Eigen::MatrixXd small = deform::lattice_points<3>(Eigen::Vector3i(5, 5, 5), kSpacing);
   Sim lattice, lists, few;
   REQUIRE(lattice.compute_lattice(big, Eigen::VectorXd::Ones(big.rows()), kSpacing, 1, o).info().ok());
@@ -206,12 +221,9 @@ TEST_CASE("Auto picks CG for large lattices and the direct factor otherwise, and
 
 TEST_CASE("Auto keeps the direct factor for mid-size lattices in contact, and switches with the planes", "[shape_matching_implicit]") {
   using Sim = deform::ShapeMatchingImplicit<double, 3>;
-  auto o = converged(ShapeMatchingSolver::Auto);
-  o.max_iterations = 2;
-  int side = 2;
-  while (side * side * side < Sim::kConjugateGradientFrom) ++side;
-  REQUIRE(side * side * side <= Sim::kDirectInContactUpTo);
-  const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(side, side, side), kSpacing);
+  auto o = auto_two_iterations();
+  const Eigen::MatrixXd x0 = cube_above(Sim::kConjugateGradientFrom - 1);
+  REQUIRE(x0.rows() <= Sim::kDirectInContactUpTo);
   Sim sim;
   o.ground = true;
   o.ground_height = -1.0;  // below the body: no particle touches yet
@@ -235,9 +247,7 @@ TEST_CASE("Auto keeps the direct factor for mid-size lattices in contact, and sw
   REQUIRE(r.status.ok());
   CHECK(r.solver == ShapeMatchingSolver::Direct);
   // above the bound, contact or not: CG
-  int big = side;
-  while (big * big * big <= Sim::kDirectInContactUpTo) ++big;
-  const Eigen::MatrixXd x1 = deform::lattice_points<3>(Eigen::Vector3i(big, big, big), kSpacing);
+  const Eigen::MatrixXd x1 = cube_above(Sim::kDirectInContactUpTo);
   Sim large;
   REQUIRE(large.compute_lattice(x1, Eigen::VectorXd::Ones(x1.rows()), kSpacing, 1, o).info().ok());
   CHECK(large.solver_in_use() == ShapeMatchingSolver::ConjugateGradient);
