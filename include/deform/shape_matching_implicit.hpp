@@ -50,14 +50,13 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using Base::num_clusters;
 
   /// Auto picks ConjugateGradient for lattice clusters from this many
-  /// particles on. Below it the factor's set-up is small
-  /// (docs/shape_matching.md#solvers).
+  /// particles on. Below it the factor costs milliseconds a step, and its
+  /// exact global steps need no CG iterations (docs/shape_matching.md#solvers).
   static constexpr int kConjugateGradientFrom = 4096;
   /// With contact planes (ground or planes), Auto keeps the direct factor
   /// up to this many particles: each contact round needs an exact global
-  /// solve, which the factor gives in two triangular solves and CG in
-  /// hundreds of iterations (measured 4-11x over 60 resting steps at
-  /// 216-8,000 particles; larger bodies were not measured).
+  /// solve, two triangular solves with the factor and hundreds of
+  /// iterations with CG (the largest size measured; docs/shape_matching.md#solvers).
   static constexpr int kDirectInContactUpTo = 8000;
 
   /// The solver implicit steps use with the current options: Direct or
@@ -171,7 +170,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
   detail::MatrixFreeSystem<Dim> system_;
   detail::ColumnwiseCG<Dim> cg_;
-  detail::ColumnwiseCG<1> column_cg_;  // one column of A^-1 (contact solves)
+  detail::ColumnwiseCG<1> column_cg_;  // one column of A^-1 (contact solves); sized by the first step with contact
   int cg_iterations_ = 0;                  // CG iterations of the step in progress
   /// Contact solves with CG: relative residual and iteration cap (their
   /// columns enter the contact forces, so they are solved to rounding).

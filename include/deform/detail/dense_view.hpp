@@ -67,7 +67,7 @@ class DenseWriter : public DenseReader {
  public:
   template <class Derived>
   explicit DenseWriter(Eigen::MatrixBase<Derived>& M) noexcept
-      : DenseReader(static_cast<const Eigen::MatrixBase<Derived>&>(M)), target_(&M.derived()) {
+      : DenseReader(static_cast<const Eigen::MatrixBase<Derived>&>(M)) {
     static_assert((Eigen::internal::traits<Derived>::Flags & Eigen::LvalueBit) != 0, "a written matrix must be writable");
     if (kind_ == Kind::Other)
       write_ = [](void* m, Eigen::Index i, Eigen::Index j, double v) {
@@ -78,18 +78,18 @@ class DenseWriter : public DenseReader {
   void set(Eigen::Index i, Eigen::Index j, double v) const noexcept {
     const Eigen::Index k = i * row_stride_ + j * col_stride_;
     switch (kind_) {
-      case Kind::Double: static_cast<double*>(target_data())[k] = v; return;
-      case Kind::Float: static_cast<float*>(target_data())[k] = static_cast<float>(v); return;
+      case Kind::Double: static_cast<double*>(writable(data_))[k] = v; return;
+      case Kind::Float: static_cast<float*>(writable(data_))[k] = static_cast<float>(v); return;
       case Kind::Other: break;
     }
-    write_(target_, i, j, v);
+    write_(writable(object_), i, j, v);
   }
 
  private:
-  // The reader's data pointer is the same object's, seen as writable.
-  void* target_data() const noexcept { return const_cast<void*>(data_); }
+  // The constructor took the matrix as non-const, so the reader's pointers
+  // to it may be written through.
+  static void* writable(const void* p) noexcept { return const_cast<void*>(p); }
 
-  void* target_ = nullptr;
   void (*write_)(void*, Eigen::Index, Eigen::Index, double) = nullptr;
 };
 

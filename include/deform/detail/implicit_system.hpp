@@ -127,7 +127,6 @@ Status ShapeMatchingImplicit<Scalar, Dim>::ensure_matrix_free(double dt) {
   system_.build(n_, lists, w_.data(), mass_.data(), [&](int c) { return cluster_k(c); }, pinned_.data(), 1.0 / (dt * dt),
                 &lattice_, threads_);
   cg_.resize(n_);
-  column_cg_ = {};  // sized by the first step with contact planes
   built_ = ShapeMatchingSolver::ConjugateGradient;
   system_changed(dt);
   return Status::Ok();
