@@ -618,13 +618,16 @@ void solvers(const bench::Args& a) {
 // Free: one step from a block twisted by 1 rad, dt = 1/30 (set-up = compute
 // + first step, then the median step, and its error against the converged
 // step). Contact: the block dropped from 0.05 m onto the ground, 60 steps at
-// dt = 1/60 from a fresh compute (set-up included).
+// dt = 1/60 from a fresh compute (set-up included), with the step where it
+// first touches (the contact columns of A^-1), the last step (at rest) and
+// the lowest particle.
 void auto_threshold(const bench::Args& a) {
   using deform::ShapeMatchingSolver;
-  const std::vector<int> sides = a.quick() ? std::vector<int>{6, 10} : std::vector<int>{6, 8, 10, 13, 16, 20};
+  const std::vector<int> sides = a.quick() ? std::vector<int>{6, 10} : std::vector<int>{6, 8, 10, 13, 16, 20, 30};
   const double k = 1e5, h = 0.02;
   bench::Csv csv(a.out + "/sm_auto_threshold.csv",
-                 "particles,solver,free_setup_ms,free_step_ms,free_error,contact_ms_60_steps,contact_rest_height");
+                 "particles,solver,free_setup_ms,free_step_ms,free_error,contact_ms_60_steps,contact_rest_height,"
+                 "contact_first_touch_ms,contact_last_step_ms,contact_lowest");
   std::printf("\n[auto threshold] k = 1e5, w = 1, 1 thread; free: twisted block, dt = 1/30; contact: 60 steps at 1/60\n");
   for (int side : sides) {
     const Body b = lattice_body(side, side, side, h, 1);
@@ -676,13 +679,22 @@ void auto_threshold(const bench::Args& a) {
       SM c;
       t0 = bench::Clock::now();
       c.compute_lattice(lifted, m, h, 1, oc);
-      for (int t = 0; t < 60; ++t) c.step(1.0 / 60);
+      double first_touch = 0, last_step = 0;  // the step where contacts first push, and the 60th
+      bool touched = false;
+      for (int t = 0; t < 60; ++t) {
+        const auto t1 = bench::Clock::now();
+        const int contacts = c.step(1.0 / 60).contacts;
+        last_step = bench::seconds_since(t1);
+        if (contacts > 0 && !touched) touched = true, first_touch = last_step;
+      }
       const double t_contact = bench::seconds_since(t0);
       const double rest = c.positions().col(1).maxCoeff() - c.positions().col(1).minCoeff();
+      const double lowest = c.positions().col(1).minCoeff();  // the ground is y = 0
       const char* name = solver == ShapeMatchingSolver::Direct ? "direct" : "cg";
-      std::printf("  %5d particles %-6s free: set-up %7.2f ms, step %7.2f ms (error %.1e); contact: 60 steps %8.1f ms (height %.4f)\n",
-                  n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, rest);
-      csv.row(n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, rest);
+      std::printf("  %5d particles %-6s free: set-up %7.2f ms, step %7.2f ms (error %.1e); contact: 60 steps %8.1f ms (first touch "
+                  "%.1f ms, last step %.1f ms, height %.4f, lowest %.1e)\n",
+                  n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, 1e3 * first_touch, 1e3 * last_step, rest, lowest);
+      csv.row(n, name, 1e3 * setup, 1e3 * t_step, err, 1e3 * t_contact, rest, 1e3 * first_touch, 1e3 * last_step, lowest);
     }
   }
 }

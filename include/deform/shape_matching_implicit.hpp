@@ -54,9 +54,10 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   /// exact global steps need no CG iterations (docs/shape_matching.md#solvers).
   static constexpr int kConjugateGradientFrom = 4096;
   /// With contact planes (ground or planes), Auto keeps the direct factor
-  /// up to this many particles: each contact round needs an exact global
-  /// solve, two triangular solves with the factor and hundreds of
-  /// iterations with CG (the largest size measured; docs/shape_matching.md#solvers).
+  /// up to this many particles: the columns of A^-1 that a touching layer
+  /// needs cost one block solve with the factor and tens of CG iterations
+  /// per Dim columns, while the factor's set-up and memory are still small
+  /// at this size (docs/shape_matching.md#solvers).
   static constexpr int kDirectInContactUpTo = 8000;
 
   /// The solver implicit steps use with the current options: Direct or
@@ -82,7 +83,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     d.factorizations = llt_.factorizations();
     d.factor_nonzeros = llt_.factor_nonzeros();
     if (built_ == ShapeMatchingSolver::ConjugateGradient) {
-      d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes() + column_cg_.memory_bytes());
+      d.solver_bytes = double(system_.memory_bytes() + cg_.memory_bytes());
     } else {
       d.solver_bytes = d.factor_nonzeros * 12.0 + 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
     }
@@ -170,8 +171,12 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
   detail::MatrixFreeSystem<Dim> system_;
   detail::ColumnwiseCG<Dim> cg_;
-  detail::ColumnwiseCG<1> column_cg_;  // one column of A^-1 (contact solves); sized by the first step with contact
-  int cg_iterations_ = 0;                  // CG iterations of the step in progress
+  int cg_iterations_ = 0;  // CG iterations of the step in progress
+  /// Columns of A^-1 a contact block solve takes with the factor: up to 64,
+  /// fewer where n by that many would pass this many values (CHOLMOD's
+  /// solve of 64 columns costs a few single ones). CG solves Dim at a time.
+  static constexpr int kContactColumnsDirect = 64;
+  static constexpr std::size_t kContactColumnValues = std::size_t(1) << 21;
   /// Contact solves with CG: relative residual and iteration cap (their
   /// columns enter the contact forces, so they are solved to rounding).
   static constexpr double kContactSolveTolerance = 1e-11;

@@ -7,7 +7,9 @@
 #include <catch2/catch.hpp>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "deform/detail/implicit_contact.hpp"
 
@@ -42,20 +44,37 @@ Eigen::MatrixXd sagging(const Chain& c) {
   return c.A * X;
 }
 
+using Given = deform::detail::ImplicitContacts<kDim>::Unconstrained;
+
+/// How enforce() is driven: the columns of A^-1 a block solve takes, and
+/// whether X enters as the exact unconstrained solution or a perturbed one.
+struct Driver {
+  int batch = 1;
+  Given given = Given::Exact;
+};
+
 /// Runs `rounds` global steps with the same right-hand side B0 (as the
 /// iterations of a step whose rotations have settled); returns B and X.
 void enforce(const Chain& chain, const deform::detail::ContactHalfSpaces<kDim>& planes, double mu, int rounds,
-             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& anchor, Eigen::MatrixXd& B, Eigen::MatrixXd& X) {
+             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& anchor, Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+             Driver driver = {}) {
   deform::detail::ImplicitContacts<kDim> contacts;
-  contacts.reset(kN);
+  contacts.reset(kN, driver.batch);
+  REQUIRE(contacts.batch() == driver.batch);
   const std::vector<char> skip(kN, 0);
-  auto one = [&](const double* e, double* c) { return chain.solve(e, c, 1); };
+  int widest = 0;  // the most columns one block solve was given
+  auto columns = [&](const double* e, double* c, int k) {
+    widest = std::max(widest, k);
+    return chain.solve(e, c, k);
+  };
   auto all = [&](const double* b, double* x) { return chain.solve(b, x, kDim); };
   for (int r = 0; r < rounds; ++r) {
     B = B0;
     X = chain.ldlt.solve(B);
-    REQUIRE(contacts.enforce(planes, skip.data(), anchor.data(), mu, 1e-12, B.data(), X.data(), one, all).ok());
+    if (driver.given == Given::Approximate) X.col(1).array() -= 0.01;  // short of xu, as a partial solve leaves it
+    REQUIRE(contacts.enforce(planes, skip.data(), anchor.data(), mu, 1e-12, driver.given, B.data(), X.data(), columns, all).ok());
   }
+  CHECK(widest <= driver.batch);
   CHECK(contacts.residual_penetration() <= 1e-9);
 }
 
@@ -123,5 +142,21 @@ TEST_CASE("implicit contacts with Coulomb friction reach the Coulomb fixed point
     if (mu >= 2.0) CHECK(sliding == 0);
     if (mu <= 0.05) CHECK(sticking == 0);
     CHECK(sticking + sliding >= 3);
+  }
+}
+
+TEST_CASE("implicit contacts give the same step for every column batch and from an approximate unconstrained solution") {
+  const Chain chain;
+  const auto planes = ground();
+  const Eigen::MatrixXd B0 = sagging(chain);
+  const Eigen::MatrixXd anchor = Eigen::MatrixXd::Zero(kN, kDim);
+  Eigen::MatrixXd B, X;
+  enforce(chain, planes, 0.0, 1, B0, anchor, B, X);
+  for (const Driver driver : {Driver{3, Given::Exact}, Driver{64, Given::Exact}, Driver{1, Given::Approximate}, Driver{4, Given::Approximate}}) {
+    INFO("batch " << driver.batch << (driver.given == Given::Exact ? ", exact" : ", approximate"));
+    Eigen::MatrixXd Bb, Xb;
+    enforce(chain, planes, 0.0, 1, B0, anchor, Bb, Xb, driver);
+    CHECK((Xb - X).cwiseAbs().maxCoeff() <= 1e-12);
+    CHECK((Bb - B).cwiseAbs().maxCoeff() <= 1e-9);
   }
 }

@@ -94,13 +94,5 @@ TEST_CASE("the matrix-free implicit system equals its assembled definition", "[d
     sys.apply(x.data(), y.data());
     CHECK((y - expected).cwiseAbs().maxCoeff() <= 1e-10 * expected.cwiseAbs().maxCoeff());
     for (int i = 0; i < n; ++i) CHECK(sys.diagonal()[i] == Approx(pinned[i] ? 1.0 : A(i, i)).epsilon(1e-12));
-    // one column (the contact solves' columns of A^-1): each column of the
-    // three-column product, to rounding (the compiler may fuse the two loops' sums differently)
-    deform::detail::OneColumnSystem<3> one(sys);
-    for (int d = 0; d < 3; ++d) {
-      Eigen::VectorXd y1(n);
-      one.apply(x.data() + static_cast<std::size_t>(d) * n, y1.data());
-      CHECK((y1 - y.col(d)).cwiseAbs().maxCoeff() <= 1e-13 * y.col(d).cwiseAbs().maxCoeff());
-    }
   }
 }

@@ -7,6 +7,7 @@
 // lattices and the step reports the solver it used.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -141,36 +142,54 @@ TEST_CASE("CG steps keep linear momentum in free flight", "[shape_matching_impli
   CHECK((after - before).norm() <= 1e-9 * before.norm());
 }
 
+namespace {
+
+// A 4x4x4 lattice dropped sliding onto the ground (friction 0.3): lands at
+// step 11 and slides on; every step must converge. Returns the positions
+// after 18 steps at 1/60.
+Eigen::MatrixXd drop_sliding(ShapeMatchingSolver solver, int cg_iterations) {
+  const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(4, 4, 4), kSpacing);
+  Eigen::MatrixXd start = x0;
+  start.col(1).array() += 0.2;
+  auto o = converged(solver);
+  o.ground = true;
+  o.friction = 0.3;
+  o.damping = 1;
+  o.max_iterations = 500;
+  o.tolerance = 1e-12;
+  o.cg_iterations = cg_iterations;
+  deform::ShapeMatchingImplicit<double, 3> sim;
+  REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
+  REQUIRE(sim.set_positions(start).ok());
+  Eigen::MatrixXd v = Eigen::MatrixXd::Zero(x0.rows(), 3);
+  v.col(0).setConstant(0.5);  // lands sliding
+  REQUIRE(sim.set_velocities(v).ok());
+  int contacts = 0;
+  for (int s = 0; s < 18; ++s) {
+    const auto r = sim.step(1.0 / 60);
+    REQUIRE(r.status.ok());
+    CHECK(r.converged);
+    contacts = std::max(contacts, r.contacts);
+  }
+  CHECK(contacts >= 16);  // the bottom layer touched
+  CHECK(sim.positions().col(1).minCoeff() >= -1e-9);
+  return Eigen::MatrixXd(sim.positions());
+}
+
+}  // namespace
+
 TEST_CASE("CG steps in contact rest like the direct factor's", "[shape_matching_implicit]") {
-  auto drop = [](ShapeMatchingSolver solver) {
-    const Eigen::MatrixXd x0 = deform::lattice_points<3>(Eigen::Vector3i(4, 4, 4), kSpacing);
-    Eigen::MatrixXd start = x0;
-    start.col(1).array() += 0.2;
-    auto o = converged(solver);
-    o.ground = true;
-    o.friction = 0.3;
-    o.damping = 1;
-    o.max_iterations = 500;
-    o.tolerance = 1e-12;
-    deform::ShapeMatchingImplicit<double, 3> sim;
-    REQUIRE(sim.compute_lattice(x0, Eigen::VectorXd::Ones(x0.rows()), kSpacing, 1, o).info().ok());
-    REQUIRE(sim.set_positions(start).ok());
-    Eigen::MatrixXd v = Eigen::MatrixXd::Zero(x0.rows(), 3);
-    v.col(0).setConstant(0.5);  // lands sliding
-    REQUIRE(sim.set_velocities(v).ok());
-    int contacts = 0;
-    // lands at step 11 and slides on; both solvers converge at every step
-    for (int s = 0; s < 18; ++s) {
-      const auto r = sim.step(1.0 / 60);
-      REQUIRE(r.status.ok());
-      CHECK(r.converged);
-      contacts = std::max(contacts, r.contacts);
-    }
-    CHECK(contacts >= 16);  // the bottom layer touched
-    CHECK(sim.positions().col(1).minCoeff() >= -1e-9);
-    return Eigen::MatrixXd(sim.positions());
-  };
-  const Eigen::MatrixXd direct = drop(ShapeMatchingSolver::Direct), cg = drop(ShapeMatchingSolver::ConjugateGradient);
+  const Eigen::MatrixXd direct = drop_sliding(ShapeMatchingSolver::Direct, 1);
+  const Eigen::MatrixXd cg = drop_sliding(ShapeMatchingSolver::ConjugateGradient, 40);
+  CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-6 * diagonal(4));
+}
+
+// A partial solve (the default cg_iterations) leaves the iterate short of
+// the unconstrained solution; the contact forces are found from the exact
+// one, so the step still converges to the direct factor's.
+TEST_CASE("CG steps in contact with the default partial solves rest like the direct factor's", "[shape_matching_implicit]") {
+  const Eigen::MatrixXd direct = drop_sliding(ShapeMatchingSolver::Direct, 1);
+  const Eigen::MatrixXd cg = drop_sliding(ShapeMatchingSolver::ConjugateGradient, deform::ShapeMatchingOptions{}.cg_iterations);
   CHECK((cg - direct).rowwise().norm().maxCoeff() <= 1e-6 * diagonal(4));
 }
 

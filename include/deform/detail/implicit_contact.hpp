@@ -13,9 +13,11 @@
 // operator of the contacts (Moreau 1988). S is symmetric positive
 // definite for contacts at distinct particles or with independent normals,
 // so the LCP has one solution, which block principal pivoting (Judice &
-// Pires 1994) finds, warm-started from the previous solve's active set. Its entries of A^-1
-// come from one solve per particle that ever meets a plane, kept for as long
-// as the factor is (reset() when it changes).
+// Pires 1994) finds, warm-started from the previous solve's active set. Its
+// entries of A^-1 come from the columns A^-1 e_i of the particles that meet
+// a plane, solved together in blocks (one multi-column solve costs far less
+// than as many single ones), kept for as long as the system is (reset()
+// when it changes).
 //
 // Because the global step stays an exact minimiser over the feasible set and
 // the local step an exact minimiser over the rotations, the incremental
@@ -80,34 +82,46 @@ struct ContactHalfSpaces {
 template <int Dim>
 class ImplicitContacts {
  public:
-  /// Forgets the kept entries of A^-1 (the factor changed) for n particles.
-  void reset(int n) {
+  /// Forgets the kept entries of A^-1 (the system changed) for n particles;
+  /// the columns of new contact particles are then solved up to `batch` at
+  /// a time (>= 1).
+  void reset(int n, int batch) {
+    batch = std::max(1, batch);
+    if (n != n_ || batch != batch_) units_.clear(), columns_.clear();  // sized by the first contact
     n_ = n;
+    batch_ = batch;
     slot_.assign(static_cast<std::size_t>(n), -1);
     particles_.clear();
     inverse_.clear();
     capacity_ = 0;
     contacts_.clear();
     factored_.clear();
-    unit_.assign(static_cast<std::size_t>(n), 0.0);
-    column_.assign(static_cast<std::size_t>(n), 0.0);
   }
+  /// Columns a block solve of enforce()'s solve_columns receives at most.
+  int batch() const noexcept { return batch_; }
 
   /// Contacts with a positive normal force after the last enforce().
   int active_contacts() const noexcept { return static_cast<int>(contacts_.size()); }
   /// Largest penetration (d - n . x > 0) left after the last enforce().
   double residual_penetration() const noexcept { return residual_; }
 
-  /// X holds xu = A^-1 B on entry (B the unconstrained right-hand side, both
-  /// n by Dim column-major). On exit B holds B plus the contact forces and X
-  /// its solution. skip[i]: particle i is fixed (pinned) and takes no
+  /// What X holds on entry to enforce(): xu = A^-1 B, or an approximation
+  /// of it (a partial CG solve), which enforce() first solves exactly when a
+  /// contact is in play: the contact forces are found from the gaps at xu.
+  enum class Unconstrained { Exact, Approximate };
+
+  /// X holds xu (`given` says how exactly) on entry (B the unconstrained
+  /// right-hand side, both n by Dim column-major). On exit B holds B plus
+  /// the contact forces and X its solution. skip[i]: particle i is fixed (pinned) and takes no
   /// contact. anchor: n by Dim, where each particle started the step (the
   /// sticking positions). mu: the Coulomb coefficient (0: frictionless).
-  /// solve1(e, c): c = A^-1 e for one column; solve(B, X): X = A^-1 B for
-  /// Dim columns. tol: the gap below which a particle counts as touching.
-  template <class Solve1, class Solve>
+  /// solve_columns(E, C, k): C = A^-1 E for k <= batch() unit columns (E and
+  /// C n by batch() column-major; the columns past k are 0 in E); solve(B,
+  /// X): X = A^-1 B for Dim columns. tol: the gap below which a particle
+  /// counts as touching.
+  template <class SolveColumns, class Solve>
   Status enforce(const ContactHalfSpaces<Dim>& planes, const char* skip, const double* anchor, double mu, double tol,
-                 double* B, double* X, Solve1&& solve1, Solve&& solve) {
+                 Unconstrained given, double* B, double* X, SolveColumns&& solve_columns, Solve&& solve) {
     residual_ = 0;
     if (planes.count() == 0) return Status::Ok();
     planes_ = &planes;
@@ -115,8 +129,12 @@ class ImplicitContacts {
     mu_rows_ = mu > 0;
     for (Contact& c : contacts_) c.force_n = 0, c.applied_n = 0, c.applied_t.fill(0.0), c.sliding = c.sliding && mu > 0;
     add_violated(skip, X, -tol);
+    if (given == Unconstrained::Approximate && !contacts_.empty()) {
+      if (Status s = solve(B, X); !s.ok()) return s;
+      add_violated(skip, X, -tol);
+    }
     for (int round = 0; round < kMaxRounds; ++round) {
-      if (Status s = know_particles(solve1); !s.ok()) return s;
+      if (Status s = know_particles(solve_columns); !s.ok()) return s;
       if (Status s = solve_lcp(X, tol); !s.ok()) return s;
       bool changed = mu > 0 && coulomb(mu, X);
       // B += the change of every contact force since the last solve
@@ -204,24 +222,37 @@ class ImplicitContacts {
     }
   }
 
-  /// Entries of A^-1 between every contact particle and every known one.
-  template <class Solve1>
-  Status know_particles(Solve1& solve1) {
-    for (const Contact& c : contacts_) {
-      const int i = c.particle;
-      if (slot_[i] >= 0) continue;
-      const int k = static_cast<int>(particles_.size());
-      if (k == capacity_) grow();
-      unit_[i] = 1.0;
-      const Status s = solve1(unit_.data(), column_.data());
-      unit_[i] = 0.0;
-      if (!s.ok()) return s;
-      particles_.push_back(i);
-      slot_[i] = k;
-      for (int m = 0; m <= k; ++m) {
-        const double v = column_[particles_[m]];
-        inverse_[static_cast<std::size_t>(k) * capacity_ + m] = v;
-        inverse_[static_cast<std::size_t>(m) * capacity_ + k] = v;
+  /// Entries of A^-1 between every contact particle and every known one:
+  /// the new particles' columns, batch_ at a time.
+  template <class SolveColumns>
+  Status know_particles(SolveColumns& solve_columns) {
+    fresh_.clear();
+    for (const Contact& c : contacts_)  // -2: queued (a particle may touch two planes)
+      if (slot_[c.particle] == -1) slot_[c.particle] = -2, fresh_.push_back(c.particle);
+    if (fresh_.empty()) return Status::Ok();
+    const std::size_t n = static_cast<std::size_t>(n_), batch = static_cast<std::size_t>(batch_);
+    if (units_.empty()) units_.assign(n * batch, 0.0), columns_.assign(n * batch, 0.0);
+    for (std::size_t first = 0; first < fresh_.size(); first += batch) {
+      const std::size_t k = std::min(batch, fresh_.size() - first);
+      for (std::size_t j = 0; j < k; ++j) units_[j * n + fresh_[first + j]] = 1.0;
+      const Status s = solve_columns(units_.data(), columns_.data(), static_cast<int>(k));
+      for (std::size_t j = 0; j < k; ++j) units_[j * n + fresh_[first + j]] = 0.0;
+      if (!s.ok()) {
+        for (std::size_t r = first; r < fresh_.size(); ++r) slot_[fresh_[r]] = -1;
+        return s;
+      }
+      for (std::size_t j = 0; j < k; ++j) {
+        const int i = fresh_[first + j];
+        const int slot = static_cast<int>(particles_.size());
+        if (slot == capacity_) grow();
+        particles_.push_back(i);
+        slot_[i] = slot;
+        const double* column = &columns_[j * n];
+        for (int m = 0; m <= slot; ++m) {
+          const double v = column[particles_[m]];
+          inverse_[static_cast<std::size_t>(slot) * capacity_ + m] = v;
+          inverse_[static_cast<std::size_t>(m) * capacity_ + slot] = v;
+        }
       }
     }
     return Status::Ok();
@@ -430,7 +461,7 @@ class ImplicitContacts {
     return v;
   }
 
-  int n_ = 0;
+  int n_ = 0, batch_ = 1;
   const ContactHalfSpaces<Dim>* planes_ = nullptr;
   const double* anchor_ = nullptr;
   bool mu_rows_ = false;
@@ -438,7 +469,8 @@ class ImplicitContacts {
   std::vector<int> particles_;   // particles whose entries of A^-1 are kept
   std::vector<double> inverse_;  // capacity_ by capacity_: (A^-1)_{particles_[r], particles_[c]}
   int capacity_ = 0;
-  std::vector<double> unit_, column_;  // n: e_i and A^-1 e_i
+  std::vector<int> fresh_;               // contact particles whose columns are not known yet
+  std::vector<double> units_, columns_;  // n by batch_: the unit columns e_i and A^-1 e_i
   std::vector<Contact> contacts_;
   std::vector<Row> rows_, passive_rows_, factored_;
   std::vector<std::size_t> passive_index_, join_;

@@ -82,12 +82,8 @@ class MatrixFreeSystem {
   /// y = A x on the free rows, 0 on the pinned ones (x's pinned rows are the
   /// fixed values, whose coupling enters the free rows). x, y: #P by Dim,
   /// column-major.
-  void apply(const double* x, double* y) { apply_columns<Dim>(x, y); }
-
-  /// apply() on Cols columns (#P by Cols, column-major, Cols <= Dim): A acts
-  /// on each coordinate alike, so a column of A^-1 needs one column's CG.
-  template <int Cols>
-  void apply_columns(const double* x, double* y) {
+  void apply(const double* x, double* y) {
+    constexpr int Cols = Dim;  // A acts on each coordinate alike
     const int n = n_;
     if (use_lattice_) {
       // each particle owns its cell, so the gathers and scatters split freely
@@ -146,20 +142,6 @@ class MatrixFreeSystem {
   std::vector<double> centroid_;  // k_c xcm_c per cluster, #C by Dim row-major
   std::vector<char> pinned_;
   LatticeSums<double, Dim> grid_;
-};
-
-/// A MatrixFreeSystem seen as one column: the operator of ColumnwiseCG<1>.
-template <int Dim>
-class OneColumnSystem {
- public:
-  explicit OneColumnSystem(MatrixFreeSystem<Dim>& system) noexcept : system_(&system) {}
-  void apply(const double* x, double* y) { system_->template apply_columns<1>(x, y); }
-  const double* diagonal() const noexcept { return system_->diagonal(); }
-  const char* fixed() const noexcept { return system_->fixed(); }
-  int threads() const noexcept { return system_->threads(); }
-
- private:
-  MatrixFreeSystem<Dim>* system_;
 };
 
 }  // namespace deform::detail

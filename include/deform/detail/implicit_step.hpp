@@ -211,15 +211,15 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
   const bool direct = built_ == ShapeMatchingSolver::Direct;
   cg_iterations_ = 0;
   system_.set_threads(threads_);  // set_options() may have changed them
-  auto solve_column = [&](const double* e, double* c) {
-    if (direct) return llt_.solve(e, c, 1);
-    std::fill(c, c + n_, 0.0);  // A acts on each coordinate alike: one column's CG
-    detail::OneColumnSystem<Dim> column(system_);
-    cg_iterations_ += column_cg_.solve(column, e, c, kContactSolveIterations, kContactSolveTolerance).iterations;
+  // columns of A^-1 for the contact forces: k of the factor's batch, or Dim
+  // (the columns past k zero and staying zero) through CG from 0
+  auto solve_columns = [&](const double* e, double* c, int k) {
+    if (direct) return llt_.solve(e, c, k);
+    std::fill(c, c + std::size_t(n_) * Dim, 0.0);
+    cg_iterations_ += cg_.solve(system_, e, c, kContactSolveIterations, kContactSolveTolerance).iterations;
     return Status::Ok();
   };
   auto solve_all = [&](const double* b, double* x) { return solve_exact(b, x); };
-  if (!direct && half_spaces_.count() > 0 && column_cg_.rows() != n_) column_cg_.resize(n_);
   // Anderson (Peng et al. 2018, Alg. 2) needs a potential: Rigid goals, no
   // plastic flow, no contact force (friction has none; a pushing contact
   // turns it off for the rest of the step).
@@ -263,8 +263,9 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
       cg_iterations_ += cg_.iterate(system_, X_.data(), opt_.cg_iterations).iterations;
       if (npinned_ == 0) translate_to_momentum();
     }
-    s = contacts_.enforce(half_spaces_, pinned_.data(), anchor_.data(), opt_.friction, touch, B_.data(), X_.data(), solve_column,
-                          solve_all);
+    using Unconstrained = typename detail::ImplicitContacts<Dim>::Unconstrained;
+    s = contacts_.enforce(half_spaces_, pinned_.data(), anchor_.data(), opt_.friction, touch,
+                          direct ? Unconstrained::Exact : Unconstrained::Approximate, B_.data(), X_.data(), solve_columns, solve_all);
     if (!s.ok()) return s;
     pushing = pushing || contacts_.active_contacts() > 0;
     if (anderson && !pushing) {

@@ -50,7 +50,7 @@ class LatticeSums {
   }
 
   /// The grid, cells and half-width of `other` (built), with room for
-  /// `channels` values per cell (one of 1, Dim, Dim^2 + Dim, Dim^2 + Dim + 1):
+  /// `channels` values per cell (one of Dim, Dim^2 + Dim, Dim^2 + Dim + 1):
   /// the same region sums in another precision.
   template <class OtherScalar>
   void mirror(const LatticeSums<OtherScalar, Dim>& other, int channels) {
@@ -93,7 +93,6 @@ class LatticeSums {
   // out[i] = sum of in[k] for |k - i| <= w along `axis` (clipped at the grid).
   void pass(const Scalar* in, Scalar* out, int axis, int ch, int threads) const {
     switch (ch) {  // compile-time channel counts vectorize the inner loops
-      case 1: return pass_n<1>(in, out, axis, threads);  // a column of A^-1 (contact solves)
       case Dim: return pass_n<Dim>(in, out, axis, threads);
       case Dim * Dim + Dim: return pass_n<Dim * Dim + Dim>(in, out, axis, threads);
       case Dim * Dim + Dim + 1: return pass_n<Dim * Dim + Dim + 1>(in, out, axis, threads);
