@@ -6,8 +6,10 @@
 #include <deform/mesh/generators.hpp>
 #include <deform/procrustes.hpp>
 #include <deform/shape_matching.hpp>
+#include <deform/shape_matching_implicit.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -39,12 +41,32 @@ int main(int argc, char** argv) {
   sm.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, so);
   std::vector<double> ts;
   for (int r = 0; r < 7; ++r) { auto t0 = Clock::now(); for (int k = 0; k < 5; ++k) sm.step(1.0 / 60); ts.push_back(since(t0) / 5 / X.rows()); }
+  // shape matching, implicit with default options (CG on this lattice):
+  // one step from a 27k block twisted by 1 rad, on 1 and 2 threads
+  Eigen::MatrixXd T = X;
+  for (int i = 0; i < X.rows(); ++i) {
+    const double a = X(i, 1) / 2.9 - 0.5, u = X(i, 0) - 1.45, v = X(i, 2) - 1.45;
+    T(i, 0) = 1.45 + std::cos(a) * u - std::sin(a) * v, T(i, 2) = 1.45 + std::sin(a) * u + std::cos(a) * v;
+  }
+  double implicit_us[2] = {0, 0};
+  for (int threads : {1, 2}) {
+    deform::ShapeMatchingOptions io; io.integrator = deform::ShapeMatchingIntegrator::Implicit; io.stiffness = 1e5; io.threads = threads;
+    deform::ShapeMatchingImplicit<double, 3> im;
+    im.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, io);
+    std::vector<double> tm;
+    for (int r = 0; r < 5; ++r) {
+      im.set_positions(T); im.set_velocities(Eigen::MatrixXd::Zero(X.rows(), 3));
+      auto t0 = Clock::now(); im.step(1.0 / 30); tm.push_back(since(t0) / X.rows());
+    }
+    implicit_us[threads - 1] = 1e6 * median(tm);
+  }
   // Procrustes: closest_rotation ns on random matrices
   std::mt19937 g(7); std::normal_distribution<double> nd;
   std::vector<Eigen::Matrix3d> M(4096);
   for (auto& m : M) for (int i = 0; i < 9; ++i) m(i / 3, i % 3) = nd(g);
   std::vector<double> tr; double sink = 0;
   for (int r = 0; r < 9; ++r) { auto t0 = Clock::now(); for (auto& m : M) sink += deform::closest_rotation<double, 3>(m)(0, 0); tr.push_back(since(t0) / M.size()); }
-  std::printf("%s arap_compute_ms %.3f arap_iter_ms %.4f sm_us_per_particle_step %.4f rotation_ns %.2f (%g)\n", which, 1e3 * median(tc), 1e3 * median(ti),
-              1e6 * median(ts), 1e9 * median(tr), sink > 1e300 ? 1.0 : 0.0);
+  std::printf("%s arap_compute_ms %.3f arap_iter_ms %.4f sm_us_per_particle_step %.4f rotation_ns %.2f implicit_us_per_particle_step_1t %.3f "
+              "implicit_us_per_particle_step_2t %.3f (%g)\n", which, 1e3 * median(tc), 1e3 * median(ti), 1e6 * median(ts), 1e9 * median(tr),
+              implicit_us[0], implicit_us[1], sink > 1e300 ? 1.0 : 0.0);
 }

@@ -171,7 +171,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   ShapeMatchingSolver built_ = ShapeMatchingSolver::Auto;
   detail::MatrixFreeSystem<Dim> system_;
   detail::ColumnwiseCG<Dim> cg_;
-  int cg_iterations_ = 0;  // CG iterations of the step in progress
+  std::vector<double> partial_;  // the step's sums and maxima over rows, per chunk (detail::ordered_sum)
+  int cg_iterations_ = 0;        // CG iterations of the step in progress
   /// Columns of A^-1 a contact block solve takes with the factor: up to 64,
   /// fewer where n by that many would pass this many values (CHOLMOD's
   /// solve of 64 columns costs a few single ones). CG solves Dim at a time.

@@ -16,6 +16,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "deform/detail/parallel.hpp"
+
 namespace deform::detail {
 
 template <class Scalar>
@@ -30,8 +32,11 @@ class Anderson {
     dG_.resize(N, m_);
     f_prev_.resize(N);
     g_prev_.resize(N);
+    partial_.assign(static_cast<std::size_t>(sum_chunks(static_cast<int>(N))) * 2 * kMaxWindow, 0.0);
     reset();
   }
+  /// Threads of step()'s passes (1 until set).
+  void set_threads(int threads) noexcept { threads_ = std::max(1, threads); }
   void reset() {
     count_ = 0;
     have_prev_ = false;
@@ -47,12 +52,13 @@ class Anderson {
   /// Returns whether it is an extrapolation (false: x = g, as on the first
   /// step after reset() or when the least-squares problem failed).
   bool step(const Scalar* g, Scalar* x) {
+    const int N = static_cast<int>(N_);
     if (!have_prev_) {
-      for (Eigen::Index i = 0; i < N_; ++i) {
+      parallel_for(N, threads_, [&](int i) {
         f_prev_[i] = g[i] - x[i];
         g_prev_[i] = g[i];
         x[i] = g[i];
-      }
+      });
       have_prev_ = true;
       return false;
     }
@@ -61,26 +67,39 @@ class Anderson {
     const int k = std::min(count_, m_);
     // One pass: the new differences dF = f - f_prev (f = g - x) and
     // dG = g - g_prev into row i's slot, and the Gram row and right-hand side
-    // dF_j . dF_slot, dF_j . f for every stored j (rows are contiguous).
-    double gram_row[kMaxWindow] = {}, rhs[kMaxWindow] = {};
+    // dF_j . dF_slot, dF_j . f for every stored j (rows are contiguous), per
+    // chunk of kSumChunk rows; then the chunks in order.
     Scalar* dF = dF_.data();
     Scalar* dG = dG_.data();
-    for (Eigen::Index i = 0; i < N_; ++i) {
-      const Scalar f = g[i] - x[i];
-      const Scalar df = f - f_prev_[i];
-      Scalar* row = dF + i * m_;
-      row[slot] = df;
-      dG[i * m_ + slot] = g[i] - g_prev_[i];
-      f_prev_[i] = f;
-      g_prev_[i] = g[i];
-      for (int j = 0; j < k; ++j) {
-        gram_row[j] += static_cast<double>(row[j]) * static_cast<double>(df);
-        rhs[j] += static_cast<double>(row[j]) * static_cast<double>(f);
+    const int chunks = sum_chunks(N);
+    parallel_for(chunks, threads_, [&](int c) {
+      double gram_row[kMaxWindow] = {}, rhs[kMaxWindow] = {};
+      const int end = std::min(N, (c + 1) * kSumChunk);
+      for (int i = c * kSumChunk; i < end; ++i) {
+        const Scalar f = g[i] - x[i];
+        const Scalar df = f - f_prev_[i];
+        Scalar* row = dF + static_cast<std::ptrdiff_t>(i) * m_;
+        row[slot] = df;
+        dG[static_cast<std::ptrdiff_t>(i) * m_ + slot] = g[i] - g_prev_[i];
+        f_prev_[i] = f;
+        g_prev_[i] = g[i];
+        for (int j = 0; j < k; ++j) {
+          gram_row[j] += static_cast<double>(row[j]) * static_cast<double>(df);
+          rhs[j] += static_cast<double>(row[j]) * static_cast<double>(f);
+        }
       }
-    }
+      double* out = &partial_[static_cast<std::size_t>(c) * 2 * kMaxWindow];
+      std::copy(gram_row, gram_row + k, out);
+      std::copy(rhs, rhs + k, out + kMaxWindow);
+    }, std::max(1, kCheapItems / kSumChunk));
     for (int j = 0; j < k; ++j) {
-      gram_(slot, j) = gram_(j, slot) = gram_row[j];
-      rhs_(j) = rhs[j];
+      double gj = 0, rj = 0;
+      for (int c = 0; c < chunks; ++c) {
+        gj += partial_[static_cast<std::size_t>(c) * 2 * kMaxWindow + j];
+        rj += partial_[static_cast<std::size_t>(c) * 2 * kMaxWindow + kMaxWindow + j];
+      }
+      gram_(slot, j) = gram_(j, slot) = gj;
+      rhs_(j) = rj;
     }
     // theta = argmin |f - dF theta|; a relative Tikhonov term keeps it stable.
     Small A = gram_.topLeftCorner(k, k);
@@ -89,31 +108,32 @@ class Anderson {
     Eigen::LDLT<Small> ldlt(A);
     SmallVec theta = ldlt.solve(rhs_.head(k));
     if (!theta.allFinite()) {
-      for (Eigen::Index i = 0; i < N_; ++i) x[i] = g[i];
+      parallel_for(N, threads_, [&](int i) { x[i] = g[i]; });
       reset();
       return false;
     }
     Scalar th[kMaxWindow];
     for (int j = 0; j < k; ++j) th[j] = static_cast<Scalar>(theta(j));
-    for (Eigen::Index i = 0; i < N_; ++i) {
-      const Scalar* row = dG + i * m_;
+    parallel_for(N, threads_, [&](int i) {
+      const Scalar* row = dG + static_cast<std::ptrdiff_t>(i) * m_;
       Scalar xi = g[i];
       for (int j = 0; j < k; ++j) xi -= th[j] * row[j];
       x[i] = xi;
-    }
+    });
     return true;
   }
 
  private:
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxWindow, kMaxWindow>;
   using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxWindow, 1>;
-  int m_ = 5;
+  int m_ = 5, threads_ = 1;
   Eigen::Index N_ = 0;
   int count_ = 0;
   bool have_prev_ = false;
   // N by m, row-major: the m history entries of one coordinate are adjacent.
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> dF_, dG_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1> f_prev_, g_prev_;
+  std::vector<double> partial_;  // per chunk: the Gram row's and the right-hand side's partial sums
   Eigen::Matrix<double, kMaxWindow, kMaxWindow> gram_ = Eigen::Matrix<double, kMaxWindow, kMaxWindow>::Zero();
   Eigen::Matrix<double, kMaxWindow, 1> rhs_ = Eigen::Matrix<double, kMaxWindow, 1>::Zero();
 };

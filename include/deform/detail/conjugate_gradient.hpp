@@ -27,7 +27,7 @@ class ColumnwiseCG {
     n_ = n;
     const std::size_t m = static_cast<std::size_t>(n) * Dim;
     r_.assign(m, 0.0), z_.assign(m, 0.0), p_.assign(m, 0.0), q_.assign(m, 0.0);
-    partial_.assign(static_cast<std::size_t>(n / kChunk + 1), 0.0);
+    partial_.assign(static_cast<std::size_t>(sum_chunks(n)), 0.0);
   }
   /// Rows of the workspace (0 before resize()).
   int rows() const noexcept { return n_; }
@@ -124,24 +124,11 @@ class ColumnwiseCG {
   }
 
  private:
-  // Rows per partial sum: fixed, so that the sums (and the iterates) are the
-  // same bits for every thread count.
-  static constexpr int kChunk = 4096;
-
-  /// sum of row(i) over the rows, each chunk summed in order, the chunks
-  /// in order; row(i) may also update row i.
+  /// sum of row(i) over the rows in fixed chunks (the same bits, and so the
+  /// same iterates, for every thread count); row(i) may also update row i.
   template <class Row>
   double sum_rows(Row&& row) {
-    const int chunks = (n_ + kChunk - 1) / kChunk;
-    parallel_for(chunks, threads_, [&](int c) {
-      const int e = std::min(n_, (c + 1) * kChunk);
-      double s = 0;
-      for (int i = c * kChunk; i < e; ++i) s += row(i);
-      partial_[static_cast<std::size_t>(c)] = s;
-    }, std::max(1, kCheapItems / kChunk));
-    double s = 0;
-    for (int c = 0; c < chunks; ++c) s += partial_[static_cast<std::size_t>(c)];
-    return s;
+    return ordered_sum(n_, threads_, partial_.data(), row);
   }
 
   int n_ = 0, threads_ = 1;

@@ -66,8 +66,8 @@ class MatrixFreeSystem {
       self_[i] = inv_h2 * double(mass[i]) + w_[i] * ksum;
       diag_[i] = pinned_[i] ? 1.0 : self_[i] - w_[i] * w_[i] * kw;
     }
-    centroid_.resize(static_cast<std::size_t>(lists.clusters) * Dim);
     use_lattice_ = lattice != nullptr && lattice->enabled() && lists.clusters == n;
+    centroid_.assign(use_lattice_ ? 0 : static_cast<std::size_t>(lists.clusters) * Dim, 0.0);  // the lists' products only
     if (use_lattice_) grid_.mirror(*lattice, Dim);
   }
 
@@ -92,12 +92,10 @@ class MatrixFreeSystem {
         for (int d = 0; d < Cols; ++d) g[std::size_t(grid_.cell(i)) * Cols + d] = w_[i] * x[std::size_t(d) * n + i];
       });
       const double* S = grid_.sum(Cols, threads_);  // sum_j w_j x_j over each region
+      g = grid_.input(Cols);                         // another buffer than S: k_c xcm_c straight into it
       parallel_for(n, threads_, [&](int c) {
-        for (int d = 0; d < Cols; ++d) centroid_[std::size_t(c) * Cols + d] = k_over_W_[c] * S[std::size_t(grid_.cell(c)) * Cols + d];
-      });
-      g = grid_.input(Cols);
-      parallel_for(n, threads_, [&](int c) {
-        for (int d = 0; d < Cols; ++d) g[std::size_t(grid_.cell(c)) * Cols + d] = centroid_[std::size_t(c) * Cols + d];
+        const std::size_t cell = std::size_t(grid_.cell(c)) * Cols;
+        for (int d = 0; d < Cols; ++d) g[cell + d] = k_over_W_[c] * S[cell + d];
       });
       const double* T = grid_.sum(Cols, threads_);  // sum_c k_c xcm_c over the regions holding each cell
       parallel_for(n, threads_, [&](int i) {

@@ -22,10 +22,9 @@ void ShapeMatchingImplicit<Scalar, Dim>::translate_to_momentum() {
   const double* r = cg_.residual();
   const double inv_h2 = 1.0 / (factor_dt_ * factor_dt_);
   for (int d = 0; d < Dim; ++d) {
-    double sum = 0;
-    for (int i = 0; i < n_; ++i) sum += r[std::size_t(d) * n_ + i];
-    const double t = sum / (inv_h2 * total_mass_);
-    for (int i = 0; i < n_; ++i) X_(i, d) += t;
+    const double* rd = r + std::size_t(d) * n_;
+    const double t = detail::ordered_sum(n_, threads_, partial_.data(), [&](int i) { return rd[i]; }) / (inv_h2 * total_mass_);
+    detail::parallel_for(n_, threads_, [&](int i) { X_(i, d) += t; });
   }
 }
 
@@ -120,6 +119,7 @@ template <class Scalar, int Dim>
 void ShapeMatchingImplicit<Scalar, Dim>::prepare_anderson(const Shift& z) {
   const Eigen::Index size = Eigen::Index(n_) * Dim;
   if (anderson_.size() != size || anderson_.window() != opt_.anderson_window) anderson_.init(size, opt_.anderson_window);
+  anderson_.set_threads(threads_);
   anderson_.reset();
   predicted_.resize(n_, Dim), predicted_product_.resize(n_, Dim), iterate_.resize(n_, Dim);
   if (built_ == ShapeMatchingSolver::Direct) displacement_.resize(n_, Dim), displacement_product_.resize(n_, Dim);
@@ -148,14 +148,14 @@ double ShapeMatchingImplicit<Scalar, Dim>::iterate_energy(const Shift& z) {
   }
   const double* Ax = cg_.start_product();
   const double inv_h2 = 1.0 / (factor_dt_ * factor_dt_);
-  double e = 0;  // in order, one thread: the same bits (and decisions) for every thread count
+  double e = 0;  // in fixed chunks: the same bits (and decisions) for every thread count
   for (int d = 0; d < Dim; ++d)
-    for (int i = 0; i < n_; ++i) {
-      if (pinned_[i]) continue;
+    e += detail::ordered_sum(n_, threads_, partial_.data(), [&](int i) {
+      if (pinned_[i]) return 0.0;
       const double dx = offset(i, d), b = B_(i, d), p = predicted_(i, d), Ap = predicted_product_(i, d);
       const double Ad = cg ? Ax[std::size_t(d) * n_ + i] - Ap : displacement_product_(i, d);
-      e += dx * (0.5 * Ad - (b - Ap)) - (b - inv_h2 * double(mass_[i]) * p) * p;
-    }
+      return dx * (0.5 * Ad - (b - Ap)) - (b - inv_h2 * double(mass_[i]) * p) * p;
+    });
   return e;
 }
 
@@ -163,8 +163,9 @@ double ShapeMatchingImplicit<Scalar, Dim>::iterate_energy(const Shift& z) {
 /// A x that the energy check reads too.
 template <class Scalar, int Dim>
 void ShapeMatchingImplicit<Scalar, Dim>::start_cg(const Shift& z) {
-  for (int i = 0; i < n_; ++i)
+  detail::parallel_for(n_, threads_, [&](int i) {
     for (int d = 0; d < Dim; ++d) X_(i, d) = double(xn_(i, d)) - z(d);
+  });
   cg_.start(system_, B_.data(), X_.data(), 0.0);
 }
 
@@ -269,21 +270,24 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
     if (!s.ok()) return s;
     pushing = pushing || contacts_.active_contacts() > 0;
     if (anderson && !pushing) {
-      change = 0;
-      for (int i = 0; i < n_; ++i)
+      change = detail::max_over(n_, threads_, partial_.data(), [&](int i) {
+        double c = 0;
         for (int d = 0; d < Dim; ++d) {
           iterate_(i, d) = double(xn_(i, d)) - z(d);
-          change = std::max(change, std::abs(X_(i, d) - iterate_(i, d)));
+          c = std::max(c, std::abs(X_(i, d) - iterate_(i, d)));
         }
+        return c;
+      });
       if (!std::isfinite(change)) return Status::numerical_issue("implicit step produced a non-finite position; state kept");
       // converged: the plain iterate, whose potential is already below the
       // checked one; else Anderson's mix of the last images
       if (change <= tol) std::copy(X_.data(), X_.data() + X_.size(), iterate_.data());
       else extrapolated = anderson_.step(X_.data(), iterate_.data());
-      for (int i = 0; i < n_; ++i) {
+      const bool project = extrapolated && half_spaces_.count() > 0;  // an extrapolation may cross a plane
+      detail::parallel_for(n_, threads_, [&](int i) {
         for (int d = 0; d < Dim; ++d) xn_(i, d) = static_cast<Scalar>(iterate_(i, d) + z(d));
-        if (extrapolated && !pinned_[i] && half_spaces_.count() > 0) project_contacts(i, x_, xn_);  // it may cross a plane
-      }
+        if (project && !pinned_[i]) project_contacts(i, x_, xn_);
+      });
       if (change <= tol) {
         converged = true;
         break;
@@ -294,8 +298,7 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
     if (cheb && it > opt_.chebyshev_delay) {
       omega = it == opt_.chebyshev_delay + 1 ? 2.0 / (2.0 - rho2) : 4.0 / (4.0 - rho2 * omega);
     }
-    change = 0;
-    for (int i = 0; i < n_; ++i) {
+    change = detail::max_over(n_, threads_, partial_.data(), [&](int i) {
       Vec xi;
       for (int d = 0; d < Dim; ++d) xi(d) = static_cast<Scalar>(X_(i, d) + z(d));
       if (cheb && omega != 1.0 && !pinned_[i]) {
@@ -308,8 +311,8 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
       const Vec old = xn_.row(i).transpose();
       xn_.row(i) = xi.transpose();
       if (cheb && omega != 1.0 && !pinned_[i]) project_contacts(i, x_, xn_);  // the extrapolation may cross a plane
-      change = std::max(change, double((xn_.row(i).transpose() - old).cwiseAbs().maxCoeff()));
-    }
+      return double((xn_.row(i).transpose() - old).cwiseAbs().maxCoeff());
+    });
     if (!std::isfinite(change)) return Status::numerical_issue("implicit step produced a non-finite position; state kept");
     if (change <= tol) {
       converged = true;

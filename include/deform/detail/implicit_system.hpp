@@ -142,6 +142,7 @@ void ShapeMatchingImplicit<Scalar, Dim>::system_changed(double dt) {
   contacts_.reset(n_, built_ == ShapeMatchingSolver::Direct ? direct_batch : Dim);
   B_.resize(n_, Dim);
   X_.resize(n_, Dim);
+  partial_.assign(std::size_t(detail::sum_chunks(n_)), 0.0);
   anchor_.resize(n_, Dim);
   npinned_ = 0;
   total_mass_ = 0;

@@ -65,6 +65,43 @@ void parallel_chunks(int n, int threads, Body&& body, int grain = kCostlyItems) 
   });
 }
 
+/// Rows of one partial sum in ordered_sum(): fixed, so that a sum is the
+/// same bits for every thread count.
+constexpr int kSumChunk = 4096;
+/// The partial sums ordered_sum() needs for n rows.
+inline int sum_chunks(int n) { return (n + kSumChunk - 1) / kSumChunk; }
+
+/// combine(...combine(combine(identity, row(0)), row(1))..., row(n - 1)) in
+/// chunks of kSumChunk rows, each combined in order from `identity`, then
+/// the chunks' results in order. partial: sum_chunks(n) values of scratch.
+/// row(i) may also update row i.
+template <class Row, class Combine>
+double reduce_chunks(int n, int threads, double* partial, double identity, Row&& row, Combine&& combine) {
+  const int chunks = sum_chunks(n);
+  parallel_for(chunks, threads, [&](int c) {
+    const int e = std::min(n, (c + 1) * kSumChunk);
+    double acc = identity;
+    for (int i = c * kSumChunk; i < e; ++i) acc = combine(acc, double(row(i)));
+    partial[c] = acc;
+  }, std::max(1, kCheapItems / kSumChunk));
+  double acc = identity;
+  for (int c = 0; c < chunks; ++c) acc = combine(acc, partial[c]);
+  return acc;
+}
+
+/// sum of row(i) over [0, n), in the fixed chunks of reduce_chunks().
+template <class Row>
+double ordered_sum(int n, int threads, double* partial, Row&& row) {
+  return reduce_chunks(n, threads, partial, 0.0, row, [](double a, double b) { return a + b; });
+}
+
+/// The largest of 0 and every row(i) over [0, n) (a NaN row is passed over,
+/// as std::max passes it).
+template <class Row>
+double max_over(int n, int threads, double* partial, Row&& row) {
+  return reduce_chunks(n, threads, partial, 0.0, row, [](double a, double b) { return std::max(a, b); });
+}
+
 /// Runs a() and b(), at once on two threads when `parallel`, else one after
 /// the other; an exception from either is rethrown after both finished.
 template <class A, class B>

@@ -45,6 +45,8 @@ class LatticeSums {
     }
     a_.assign(static_cast<size_t>(cells_) * kMaxChannels, Scalar(0));
     b_.assign(a_.size(), Scalar(0));
+    full_ = cells_ == static_cast<int>(cells.size());
+    input_b_ = false;
     enabled_ = true;
     return true;
   }
@@ -57,6 +59,8 @@ class LatticeSums {
     enabled_ = other.enabled_;
     w_ = other.w_;
     cells_ = other.cells_;
+    full_ = other.full_;
+    input_b_ = false;
     dims_ = other.dims_;
     cell_ = other.cell_;
     a_.assign(static_cast<size_t>(cells_) * channels, Scalar(0));
@@ -70,22 +74,27 @@ class LatticeSums {
   }
   int cell(int i) const noexcept { return cell_[static_cast<size_t>(i)]; }
 
-  /// Zeroed input grid with `channels` values per cell; fill the occupied
-  /// cells, then call sum(channels), which returns the region sums per cell.
+  /// The input grid with `channels` values per cell, zero in the empty
+  /// cells: fill every channel of every occupied cell, then call
+  /// sum(channels), which returns the region sums per cell.
+  /// The sums of the last sum() stay valid until the next sum(): the input
+  /// is the other buffer, so it may be filled from them.
   Scalar* input(int channels) {
-    std::memset(a_.data(), 0, sizeof(Scalar) * static_cast<size_t>(cells_) * channels);
-    return a_.data();
+    Scalar* in = input_b_ ? b_.data() : a_.data();
+    if (!full_) std::memset(in, 0, sizeof(Scalar) * static_cast<size_t>(cells_) * channels);  // full: all overwritten
+    return in;
   }
 
   /// threads: the lines of a pass are independent, so they split across
   /// threads with the same result bit for bit.
   const Scalar* sum(int channels, int threads = 1) {
-    Scalar* src = a_.data();
-    Scalar* dst = b_.data();
+    Scalar* src = input_b_ ? b_.data() : a_.data();
+    Scalar* dst = input_b_ ? a_.data() : b_.data();
     for (int axis = 0; axis < Dim; ++axis) {
       pass(src, dst, axis, channels, threads);
       std::swap(src, dst);
     }
+    input_b_ = src == a_.data();  // the next input goes to the buffer not holding these sums
     return src;
   }
 
@@ -199,6 +208,8 @@ class LatticeSums {
   friend class LatticeSums;
 
   bool enabled_ = false;
+  bool full_ = false;     // every cell of the grid holds a particle
+  bool input_b_ = false;  // input() and sum() start from b_ (a_ holds the last sums)
   int w_ = 0, cells_ = 0;
   std::array<int, 3> dims_{{1, 1, 1}};
   std::vector<int> cell_;
