@@ -32,7 +32,8 @@ struct ShapeMatchingImplicitDiagnostics {
   int factorizations = 0;      ///< numeric factorizations so far (steps reuse the factor until k, the pins or dt change)
   double factor_nonzeros = 0;  ///< nonzeros of the implicit factor L (0 before the first factorization)
   double solver_bytes = 0;     ///< bytes held by the solver: the factor and the assembled matrices (12 bytes a
-                               ///< nonzero), or the matrix-free system and the CG workspace
+                               ///< nonzero), or the matrix-free system and the CG workspace; with the contacts'
+                               ///< entries of A^-1 and column blocks once a particle has touched
 };
 
 /// ShapeMatching with both integrators: ShapeMatchingIntegrator::Implicit is
@@ -87,6 +88,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
     } else {
       d.solver_bytes = d.factor_nonzeros * 12.0 + 12.0 * (double(K_.nonZeros()) + double(A_.nonZeros()));
     }
+    d.solver_bytes += double(contacts_.memory_bytes());
     return d;
   }
   /// @cond DEPRECATED

@@ -23,6 +23,7 @@ TEST_CASE("parallel = false is one thread whatever threads says, else threads wi
 }
 
 TEST_CASE("ordered_sum gives the same bits for every thread count and the sum to rounding", "[parallel]") {
+  deform::detail::reserve_threads(8);  // else the pool runs every part on this thread
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (const int n : {0, 1, 4095, 4096, 4097, 50000}) {
@@ -40,6 +41,7 @@ TEST_CASE("ordered_sum gives the same bits for every thread count and the sum to
 }
 
 TEST_CASE("max_over is the largest row for every thread count and passes over NaN like std::max", "[parallel]") {
+  deform::detail::reserve_threads(8);
   const int n = 20000;
   std::vector<double> v(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) v[static_cast<std::size_t>(i)] = std::abs(std::sin(0.37 * i));

@@ -40,13 +40,17 @@ void check_sums(const std::vector<std::array<int, 3>>& cells, int w) {
     INFO("first sums, particle " << i);
     for (int c = 0; c < ch; ++c) CHECK(S[static_cast<std::size_t>(grid.cell(i)) * ch + c] == Approx((c + 1) * direct(first, i)).epsilon(1e-12));
   }
-  // the second input from the first sums, read as it is written
+  // the second input from the first sums: the whole input filled, then the
+  // first sums read again (they must not be the buffer just written)
   in = grid.input(ch);
   for (int i = 0; i < n; ++i) {
     second[i] = S[static_cast<std::size_t>(grid.cell(i)) * ch] / 3.0;
     for (int c = 0; c < ch; ++c) in[static_cast<std::size_t>(grid.cell(i)) * ch + c] = (c + 1) * second[i];
   }
-  for (int i = 0; i < n; ++i) CHECK(second[i] == Approx(direct(first, i) / 3.0).epsilon(1e-12));
+  for (int i = 0; i < n; ++i) {
+    INFO("first sums after the second input, particle " << i);
+    for (int c = 0; c < ch; ++c) CHECK(S[static_cast<std::size_t>(grid.cell(i)) * ch + c] == Approx((c + 1) * direct(first, i)).epsilon(1e-12));
+  }
   S = grid.sum(ch);
   for (int i = 0; i < n; ++i) {
     INFO("second sums, particle " << i);

@@ -1,7 +1,8 @@
 // ShapeMatchingImplicit: once its system is built (the first step), an
 // implicit step allocates nothing, iterations included, with the direct
 // factor and with matrix-free CG, Chebyshev- and Anderson-accelerated, on
-// one thread and on two, in float and double.
+// one thread and on two, in float and double; and once a body rests on the
+// ground (its contact columns of A^-1 known), neither do its resting steps.
 #include <catch2/catch.hpp>
 
 #include <vector>
@@ -47,7 +48,47 @@ std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, defor
   return counts;
 }
 
+// Allocations of each of 3 steps of a lattice box resting on the ground,
+// after 30 steps that let it land and settle.
+std::vector<long> allocations_resting(deform::ShapeMatchingSolver solver) {
+  Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(8, 8, 8), 0.1);
+  X.col(1).array() += 0.01;
+  deform::ShapeMatchingOptions o;
+  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
+  o.stiffness = 1e5;
+  o.solver = solver;
+  o.ground = true;
+  o.damping = 1;
+  deform::ShapeMatchingImplicit<double, 3> sim;
+  REQUIRE(sim.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok());
+  for (int s = 0; s < 30; ++s) REQUIRE(sim.step(1.0 / 60).status.ok());
+  const CountCholmodAllocations cholmod_counter;
+  std::vector<long> counts;
+  for (int s = 0; s < 3; ++s) {
+    allocations.store(0);
+    counting.store(true);
+    const deform::ShapeMatchingStepResult r = sim.step(1.0 / 60);
+    counting.store(false);
+    REQUIRE(r.status.ok());
+    REQUIRE(r.solver == solver);
+    REQUIRE(r.contacts >= 64);  // the bottom layer pushes
+    counts.push_back(allocations.load());
+  }
+  return counts;
+}
+
 }  // namespace
+
+TEST_CASE("implicit steps of a body resting on the ground allocate nothing") {
+  std::vector<deform::ShapeMatchingSolver> solvers{deform::ShapeMatchingSolver::ConjugateGradient};
+#ifndef DEFORM_TEST_ASAN
+  solvers.push_back(deform::ShapeMatchingSolver::Direct);  // as below: BLAS inside CHOLMOD under the sanitizer's hook
+#endif
+  for (auto solver : solvers) {
+    INFO((solver == deform::ShapeMatchingSolver::Direct ? "direct" : "CG"));
+    for (long n : allocations_resting(solver)) CHECK(n == 0);
+  }
+}
 
 TEST_CASE("implicit shape-matching steps allocate nothing once the system is built") {
   std::vector<deform::ShapeMatchingSolver> solvers{deform::ShapeMatchingSolver::ConjugateGradient};

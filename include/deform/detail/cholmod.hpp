@@ -72,6 +72,9 @@ class CholmodLLT {
     std::swap(X_, other.X_);
     std::swap(Y_, other.Y_);
     std::swap(E_, other.E_);
+    std::swap(block_X_, other.block_X_);
+    std::swap(block_Y_, other.block_Y_);
+    std::swap(block_E_, other.block_E_);
     std::swap(n_, other.n_);
     std::swap(factorizations_, other.factorizations_);
     std::swap(analyses_, other.analyses_);
@@ -211,6 +214,20 @@ class CholmodLLT {
   /// the first call with a given k, no memory is allocated.
   Status solve(const double* B, double* X, Eigen::Index k) { return solve_layout<false>(B, X, k); }
 
+  /// As solve() (column-major), through a second set of CHOLMOD workspaces,
+  /// for blocks of another column count than the regular solves (the contact
+  /// columns of A^-1): CHOLMOD reallocates a workspace whenever the column
+  /// count changes, so alternating between the two would allocate on every
+  /// call. After the first call with a given k, no memory is allocated.
+  Status solve_block(const double* B, double* X, Eigen::Index k) {
+    std::optional<BlasThreads> blas;
+    if (factor_ && factor_->is_super) blas.emplace();
+    if (!ready()) return Status::not_initialized("CHOLMOD: solve before a successful factorize");
+    const Status s = cholmod_solve_columns(B, k, block_X_, block_Y_, block_E_);
+    if (s.ok()) std::memcpy(X, block_X_->x, sizeof(double) * static_cast<std::size_t>(n_ * k));
+    return s;
+  }
+
   /// As solve(), with B and X n by k row-major (k values per row, as the
   /// positions of a mesh): the split solve reads and writes them in place;
   /// CHOLMOD's own path transposes through a buffer kept between calls.
@@ -235,14 +252,14 @@ class CholmodLLT {
       if (transposed_.size() != N * K) transposed_.assign(N * K, 0.0);
       for (std::size_t i = 0; i < N; ++i)
         for (std::size_t c = 0; c < K; ++c) transposed_[i + c * N] = B[i * K + c];
-      const Status s = cholmod_solve_columns(transposed_.data(), k);
+      const Status s = cholmod_solve_columns(transposed_.data(), k, X_, Y_, E_);
       if (!s.ok()) return s;
       const double* x = static_cast<const double*>(X_->x);
       for (std::size_t i = 0; i < N; ++i)
         for (std::size_t c = 0; c < K; ++c) X[i * K + c] = x[i + c * N];
       return Status::Ok();
     } else {
-      const Status s = cholmod_solve_columns(B, k);
+      const Status s = cholmod_solve_columns(B, k, X_, Y_, E_);
       if (s.ok()) std::memcpy(X, X_->x, sizeof(double) * static_cast<std::size_t>(n_ * k));
       return s;
     }
@@ -260,8 +277,9 @@ class CholmodLLT {
     return static_cast<std::size_t>(n_ + 2 * (n_ - split_[1])) * static_cast<std::size_t>(k);
   }
 
-  /// CHOLMOD's solve of A X_ = B (n by k, column-major) into X_.
-  Status cholmod_solve_columns(const double* B, Eigen::Index k) {
+  /// CHOLMOD's solve of A X = B (n by k, column-major) into the workspace X
+  /// (with Y and E, CHOLMOD's other two workspaces).
+  Status cholmod_solve_columns(const double* B, Eigen::Index k, cholmod_dense*& X, cholmod_dense*& Y, cholmod_dense*& E) {
     cholmod_dense b;
     b.nrow = static_cast<size_t>(n_);
     b.ncol = static_cast<size_t>(k);
@@ -271,7 +289,7 @@ class CholmodLLT {
     b.z = nullptr;
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
-    if (!cholmod_solve2(CHOLMOD_A, factor_, &b, nullptr, &X_, nullptr, &Y_, &E_, &common_) ||
+    if (!cholmod_solve2(CHOLMOD_A, factor_, &b, nullptr, &X, nullptr, &Y, &E, &common_) ||
         common_.status < CHOLMOD_OK) {
       return failure("CHOLMOD solve failed");
     }
@@ -280,10 +298,10 @@ class CholmodLLT {
     // cholmod_ensure_dense would free and reallocate it: restore the shape
     // (the allocation-counting test catches a CHOLMOD that differs).
     const std::size_t rows = simplicial_workspace_rows(k);
-    if (!factor_->is_super && Y_ && Y_->nzmax >= rows * static_cast<std::size_t>(n_)) {
-      Y_->nrow = rows;
-      Y_->ncol = static_cast<std::size_t>(n_);
-      Y_->d = rows;
+    if (!factor_->is_super && Y && Y->nzmax >= rows * static_cast<std::size_t>(n_)) {
+      Y->nrow = rows;
+      Y->ncol = static_cast<std::size_t>(n_);
+      Y->d = rows;
     }
     return Status::Ok();
   }
@@ -378,6 +396,8 @@ class CholmodLLT {
     if (X_) cholmod_free_dense(&X_, &common_);
     if (Y_) cholmod_free_dense(&Y_, &common_);
     if (E_) cholmod_free_dense(&E_, &common_);
+    for (cholmod_dense** w : {&block_X_, &block_Y_, &block_E_})
+      if (*w) cholmod_free_dense(w, &common_);
     factor_ = nullptr;
     numeric_ok_ = false;
     n_ = 0;
@@ -424,6 +444,9 @@ class CholmodLLT {
   cholmod_dense* X_ = nullptr;
   cholmod_dense* Y_ = nullptr;
   cholmod_dense* E_ = nullptr;
+  cholmod_dense* block_X_ = nullptr;  // solve_block()'s workspaces
+  cholmod_dense* block_Y_ = nullptr;
+  cholmod_dense* block_E_ = nullptr;
   Eigen::Index n_ = 0;
   int factorizations_ = 0;
   int analyses_ = 0;

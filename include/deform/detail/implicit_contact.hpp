@@ -115,10 +115,12 @@ class ImplicitContacts {
   /// the contact forces and X its solution. skip[i]: particle i is fixed (pinned) and takes no
   /// contact. anchor: n by Dim, where each particle started the step (the
   /// sticking positions). mu: the Coulomb coefficient (0: frictionless).
-  /// solve_columns(E, C, k): C = A^-1 E for k <= batch() unit columns (E and
-  /// C n by batch() column-major; the columns past k are 0 in E); solve(B,
-  /// X): X = A^-1 B for Dim columns. tol: the gap below which a particle
-  /// counts as touching.
+  /// solve_columns(E, C, k): C = A^-1 E for the first k <= batch() unit
+  /// columns (E and C n by batch() column-major; the columns past k are 0 in
+  /// E and may be solved too); solve(B, X): X = A^-1 B for Dim columns.
+  /// tol: the gap below which a particle counts as touching. With no contact
+  /// in play (none kept from the last call, none violated at X) X is left as
+  /// it is and nothing is solved.
   template <class SolveColumns, class Solve>
   Status enforce(const ContactHalfSpaces<Dim>& planes, const char* skip, const double* anchor, double mu, double tol,
                  Unconstrained given, double* B, double* X, SolveColumns&& solve_columns, Solve&& solve) {
@@ -129,7 +131,8 @@ class ImplicitContacts {
     mu_rows_ = mu > 0;
     for (Contact& c : contacts_) c.force_n = 0, c.applied_n = 0, c.applied_t.fill(0.0), c.sliding = c.sliding && mu > 0;
     add_violated(skip, X, -tol);
-    if (given == Unconstrained::Approximate && !contacts_.empty()) {
+    if (contacts_.empty()) return measure_penetration(skip, X), Status::Ok();  // none in play: X stands as it is
+    if (given == Unconstrained::Approximate) {
       if (Status s = solve(B, X); !s.ok()) return s;
       add_violated(skip, X, -tol);
     }
@@ -160,11 +163,12 @@ class ImplicitContacts {
     for (const Contact& c : contacts_)
       if (c.applied_n > 0) contacts_[kept] = c, contacts_[kept++].warm = true;
     contacts_.resize(kept);
-    for (int i = 0; i < n_; ++i)
-      if (!skip[i])
-        for (int p = 0; p < planes.count(); ++p) residual_ = std::max(residual_, -gap(p, X, i));
+    measure_penetration(skip, X);
     return Status::Ok();
   }
+
+  /// Bytes held: the kept entries of A^-1 and the block solves' columns.
+  std::size_t memory_bytes() const noexcept { return sizeof(double) * (inverse_.size() + units_.size() + columns_.size()); }
 
  private:
   static constexpr int kMaxRounds = 8;          // solves with new contacts or slip changes in one global step
@@ -205,6 +209,13 @@ class ImplicitContacts {
     if (r.axis == 0) return gap(c.plane, X, c.particle);
     const double* u = direction(r);
     return along(u, X, c.particle) - along(u, anchor_, c.particle);
+  }
+
+  void measure_penetration(const char* skip, const double* X) {
+    residual_ = 0;
+    for (int i = 0; i < n_; ++i)
+      if (!skip[i])
+        for (int p = 0; p < planes_->count(); ++p) residual_ = std::max(residual_, -gap(p, X, i));
   }
 
   void add_violated(const char* skip, const double* X, double below) {

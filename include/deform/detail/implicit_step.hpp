@@ -212,10 +212,11 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
   const bool direct = built_ == ShapeMatchingSolver::Direct;
   cg_iterations_ = 0;
   system_.set_threads(threads_);  // set_options() may have changed them
-  // columns of A^-1 for the contact forces: k of the factor's batch, or Dim
-  // (the columns past k zero and staying zero) through CG from 0
-  auto solve_columns = [&](const double* e, double* c, int k) {
-    if (direct) return llt_.solve(e, c, k);
+  // columns of A^-1 for the contact forces, always the whole batch (the
+  // columns past k are zero): one block shape with the factor, and Dim
+  // columns through CG from 0
+  auto solve_columns = [&](const double* e, double* c, int) {
+    if (direct) return llt_.solve_block(e, c, contacts_.batch());
     std::fill(c, c + std::size_t(n_) * Dim, 0.0);
     cg_iterations_ += cg_.solve(system_, e, c, kContactSolveIterations, kContactSolveTolerance).iterations;
     return Status::Ok();
