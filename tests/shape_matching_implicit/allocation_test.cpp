@@ -13,6 +13,24 @@
 
 namespace {
 
+// Allocations of each of 3 further steps of sim at dt = 1/60; check(r) on
+// each step's result.
+template <class Sim, class Check>
+std::vector<long> allocations_of_steps(Sim& sim, Check&& check) {
+  const CountCholmodAllocations cholmod_counter;
+  std::vector<long> counts;
+  for (int s = 0; s < 3; ++s) {
+    allocations.store(0);
+    counting.store(true);
+    const deform::ShapeMatchingStepResult r = sim.step(1.0 / 60);
+    counting.store(false);
+    REQUIRE(r.status.ok());
+    check(r);
+    counts.push_back(allocations.load());
+  }
+  return counts;
+}
+
 template <class Scalar>
 std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, deform::ShapeMatchingAcceleration acceleration,
                                        int threads) {
@@ -33,19 +51,10 @@ std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, defor
   REQUIRE(sim.set_velocities(V).ok());
   REQUIRE(sim.pin(0, X.row(0).transpose().cast<Scalar>()).ok());
   REQUIRE(sim.step(1.0 / 60).status.ok());  // builds the system
-  const CountCholmodAllocations cholmod_counter;
-  std::vector<long> counts;
-  for (int s = 0; s < 3; ++s) {
-    allocations.store(0);
-    counting.store(true);
-    const deform::ShapeMatchingStepResult r = sim.step(1.0 / 60);
-    counting.store(false);
-    REQUIRE(r.status.ok());
+  return allocations_of_steps(sim, [&](const deform::ShapeMatchingStepResult& r) {
     REQUIRE(r.solver == solver);
     REQUIRE(r.iterations == o.max_iterations);
-    counts.push_back(allocations.load());
-  }
-  return counts;
+  });
 }
 
 // Allocations of each of 3 steps of a lattice box resting on the ground,
@@ -62,19 +71,10 @@ std::vector<long> allocations_resting(deform::ShapeMatchingSolver solver) {
   deform::ShapeMatchingImplicit<double, 3> sim;
   REQUIRE(sim.compute_lattice(X, Eigen::VectorXd::Ones(X.rows()), 0.1, 1, o).info().ok());
   for (int s = 0; s < 30; ++s) REQUIRE(sim.step(1.0 / 60).status.ok());
-  const CountCholmodAllocations cholmod_counter;
-  std::vector<long> counts;
-  for (int s = 0; s < 3; ++s) {
-    allocations.store(0);
-    counting.store(true);
-    const deform::ShapeMatchingStepResult r = sim.step(1.0 / 60);
-    counting.store(false);
-    REQUIRE(r.status.ok());
+  return allocations_of_steps(sim, [&](const deform::ShapeMatchingStepResult& r) {
     REQUIRE(r.solver == solver);
     REQUIRE(r.contacts >= 64);  // the bottom layer pushes
-    counts.push_back(allocations.load());
-  }
-  return counts;
+  });
 }
 
 }  // namespace
