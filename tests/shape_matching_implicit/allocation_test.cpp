@@ -13,6 +13,15 @@
 
 namespace {
 
+// Implicit lattice options: k = 1e5, the given solver, defaults otherwise.
+deform::ShapeMatchingOptions implicit_options(deform::ShapeMatchingSolver solver) {
+  deform::ShapeMatchingOptions o;
+  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
+  o.stiffness = 1e5;
+  o.solver = solver;
+  return o;
+}
+
 // Allocations of each of 3 further steps of sim at dt = 1/60; check(r) on
 // each step's result.
 template <class Sim, class Check>
@@ -35,10 +44,7 @@ template <class Scalar>
 std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, deform::ShapeMatchingAcceleration acceleration,
                                        int threads) {
   const Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(12, 12, 12), 0.1);
-  deform::ShapeMatchingOptions o;
-  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
-  o.stiffness = 1e5;
-  o.solver = solver;
+  deform::ShapeMatchingOptions o = implicit_options(solver);
   o.threads = threads;
   o.tolerance = 0;
   o.max_iterations = 6;
@@ -62,10 +68,7 @@ std::vector<long> allocations_per_step(deform::ShapeMatchingSolver solver, defor
 std::vector<long> allocations_resting(deform::ShapeMatchingSolver solver) {
   Eigen::MatrixXd X = deform::lattice_points<3>(Eigen::Vector3i(8, 8, 8), 0.1);
   X.col(1).array() += 0.01;
-  deform::ShapeMatchingOptions o;
-  o.integrator = deform::ShapeMatchingIntegrator::Implicit;
-  o.stiffness = 1e5;
-  o.solver = solver;
+  deform::ShapeMatchingOptions o = implicit_options(solver);
   o.ground = true;
   o.damping = 1;
   deform::ShapeMatchingImplicit<double, 3> sim;
