@@ -24,7 +24,7 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
+#include <Eigen/LU>  // determinant() of the fit's sign fix
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -35,6 +35,7 @@
 #include "deform/detail/parallel.hpp"
 #include "deform/detail/rotation_kernels.hpp"
 #include "deform/detail/rotation_simd.hpp"
+#include "deform/detail/symmetric_eigen.hpp"
 #include "deform/procrustes_options.hpp"
 #include "deform/status.hpp"
 
@@ -190,20 +191,6 @@ struct RigidFit {
   int iterations = 1;         ///< closed-form solve: always 1
   Status status;              ///< InvalidInput for bad shapes/weights/non-finite data
 };
-
-namespace detail {
-
-/// Rank-deficiency test of a weighted centered point set: the point set spans
-/// fewer than Dim - 1 dimensions (3D: collinear, 2D: coincident).
-template <int Dim>
-inline bool spans_too_little(const Eigen::Matrix<double, Dim, Dim>& C) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Dim, Dim>> es(C, Eigen::EigenvaluesOnly);
-  const auto& ev = es.eigenvalues();  // ascending
-  const double top = ev(Dim - 1);
-  return !(top > 0) || ev(Dim - 2) <= 1e-12 * top;  // rounding of the scatter is ~1e-16 top
-}
-
-}  // namespace detail
 
 /// Weighted rigid (optionally similarity) fit: R, t (, s) = argmin
 /// sum_i w_i |s R a_i + t - b_i|^2 (Umeyama 1991, eqs. 34-42: t = b_cg - s R a_cg,

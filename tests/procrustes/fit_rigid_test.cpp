@@ -141,6 +141,17 @@ void degenerate_input() {
   const auto ok = deform::fit_rigid(p.A, p.B);
   CHECK_FALSE(ok.degenerate);
   CHECK((ok.R - p.R).norm() < tol<Scalar>(1e-12, 1e-5));
+  // 2D: collinear points still fix the rotation
+  if (Dim == 2) {
+    auto line = make_problem<Scalar, Dim>(10, 0, 1, 5);
+    for (int i = 0; i < 10; ++i) {
+      line.A.row(i).setConstant(Scalar(i) - Scalar(4.5));
+      line.B.row(i) = (line.R * line.A.row(i).transpose() + line.t).transpose();
+    }
+    const auto fit_line = deform::fit_rigid(line.A, line.B);
+    CHECK_FALSE(fit_line.degenerate);
+    CHECK((fit_line.R - line.R).norm() < tol<Scalar>(1e-12, 1e-5));
+  }
 }
 
 template <class Scalar, int Dim>

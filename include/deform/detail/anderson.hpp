@@ -11,14 +11,47 @@
 // over the data (differences + Gram row + right-hand side, then the mix).
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "deform/detail/parallel.hpp"
 
 namespace deform::detail {
+
+/// Solves A x = b in place (b becomes x) for the leading k x k block of a
+/// symmetric positive definite A by Cholesky, A = L L^T (Golub & Van Loan,
+/// Alg. 4.2.1); false when a pivot is not positive or not finite. Plain
+/// loops: k <= 16, and Eigen's LDLT would be most of this file's compile time.
+template <int N>
+bool cholesky_solve(double (&A)[N][N], int k, double* b) {
+  for (int j = 0; j < k; ++j) {
+    double d = A[j][j];
+    for (int p = 0; p < j; ++p) d -= A[j][p] * A[j][p];
+    if (!(d > 0) || !std::isfinite(d)) return false;
+    const double ljj = std::sqrt(d);
+    A[j][j] = ljj;
+    for (int i = j + 1; i < k; ++i) {
+      double s = A[i][j];
+      for (int p = 0; p < j; ++p) s -= A[i][p] * A[j][p];
+      A[i][j] = s / ljj;
+    }
+  }
+  for (int i = 0; i < k; ++i) {  // L y = b
+    double s = b[i];
+    for (int p = 0; p < i; ++p) s -= A[i][p] * b[p];
+    b[i] = s / A[i][i];
+  }
+  for (int i = k - 1; i >= 0; --i) {  // L^T x = y
+    double s = b[i];
+    for (int p = i + 1; p < k; ++p) s -= A[p][i] * b[p];
+    b[i] = s / A[i][i];
+  }
+  for (int i = 0; i < k; ++i)
+    if (!std::isfinite(b[i])) return false;
+  return true;
+}
 
 template <class Scalar>
 class Anderson {
@@ -102,18 +135,21 @@ class Anderson {
       rhs_(j) = rj;
     }
     // theta = argmin |f - dF theta|; a relative Tikhonov term keeps it stable.
-    Small A = gram_.topLeftCorner(k, k);
-    double tr = A.trace();
-    A.diagonal().array() += 1e-10 * (tr > 0 ? tr : 1.0);
-    Eigen::LDLT<Small> ldlt(A);
-    SmallVec theta = ldlt.solve(rhs_.head(k));
-    if (!theta.allFinite()) {
+    double A[kMaxWindow][kMaxWindow], theta[kMaxWindow];
+    double tr = 0;
+    for (int j = 0; j < k; ++j) tr += gram_(j, j);
+    for (int i = 0; i < k; ++i) {
+      for (int j = 0; j < k; ++j) A[i][j] = gram_(i, j);
+      A[i][i] += 1e-10 * (tr > 0 ? tr : 1.0);
+      theta[i] = rhs_(i);
+    }
+    if (!cholesky_solve(A, k, theta)) {
       parallel_for(N, threads_, [&](int i) { x[i] = g[i]; });
       reset();
       return false;
     }
     Scalar th[kMaxWindow];
-    for (int j = 0; j < k; ++j) th[j] = static_cast<Scalar>(theta(j));
+    for (int j = 0; j < k; ++j) th[j] = static_cast<Scalar>(theta[j]);
     parallel_for(N, threads_, [&](int i) {
       const Scalar* row = dG + static_cast<std::ptrdiff_t>(i) * m_;
       Scalar xi = g[i];
@@ -124,8 +160,6 @@ class Anderson {
   }
 
  private:
-  using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxWindow, kMaxWindow>;
-  using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxWindow, 1>;
   int m_ = 5, threads_ = 1;
   Eigen::Index N_ = 0;
   int count_ = 0;

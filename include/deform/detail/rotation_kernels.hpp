@@ -6,6 +6,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross() of the Mueller iteration
+#include <Eigen/LU>        // determinant() of the sign fix
 #include <Eigen/SVD>
 #include <cmath>
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include <type_traits>
 
 #include "deform/detail/rotation_quat.hpp"
+#include "deform/detail/symmetric_eigen.hpp"
 
 namespace deform::detail {
 
@@ -182,9 +185,8 @@ inline Mat3d rotation_qcp_unchecked(const Mat3d& M) {
   return R;
 }
 
-/// Horn 1987: dominant eigenvector of K by cyclic Jacobi (Golub & Van Loan
-/// 2013, Alg. 8.5.3) on the 4x4: robust for repeated eigenvalues, slower than
-/// QCP. Sweeps until the off-diagonal part is below 1e-18 |K|_F^2 (max 12).
+/// Horn 1987: dominant eigenvector of K by cyclic Jacobi on the 4x4
+/// (symmetric_eigen_jacobi): robust for repeated eigenvalues, slower than QCP.
 inline Mat3d rotation_horn_jacobi(const Mat3d& M) {
   Mat3d R, Ms;
   if (special_or_scaled(M, R, Ms)) return R;
@@ -193,38 +195,8 @@ inline Mat3d rotation_horn_jacobi(const Mat3d& M) {
   horn_matrix<double>(m, k);
   double a[4][4] = {{k[0], k[1], k[2], k[3]}, {k[1], k[4], k[5], k[6]}, {k[2], k[5], k[7], k[8]},
                     {k[3], k[6], k[8], k[9]}};
-  double v[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
-  double total = 0;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) total += a[i][j] * a[i][j];
-  for (int sweep = 0; sweep < 12; ++sweep) {
-    double off = 0;
-    for (int i = 0; i < 4; ++i)
-      for (int j = i + 1; j < 4; ++j) off += a[i][j] * a[i][j];
-    if (off <= 1e-36 * total) break;
-    for (int p = 0; p < 3; ++p)
-      for (int q = p + 1; q < 4; ++q) {
-        if (a[p][q] == 0) continue;
-        const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
-        const double t = (theta >= 0 ? 1 : -1) / (std::fabs(theta) + std::sqrt(theta * theta + 1));
-        const double c = 1 / std::sqrt(t * t + 1), s = t * c;
-        for (int r = 0; r < 4; ++r) {  // A <- A J
-          const double arp = a[r][p], arq = a[r][q];
-          a[r][p] = c * arp - s * arq;
-          a[r][q] = s * arp + c * arq;
-        }
-        for (int r = 0; r < 4; ++r) {  // A <- J^T A
-          const double apr = a[p][r], aqr = a[q][r];
-          a[p][r] = c * apr - s * aqr;
-          a[q][r] = s * apr + c * aqr;
-        }
-        for (int r = 0; r < 4; ++r) {  // V <- V J
-          const double vrp = v[r][p], vrq = v[r][q];
-          v[r][p] = c * vrp - s * vrq;
-          v[r][q] = s * vrp + c * vrq;
-        }
-      }
-  }
+  double v[4][4];
+  symmetric_eigen_jacobi(a, v);  // finite input: at worst the last sweep's estimate
   int best = 0;
   for (int i = 1; i < 4; ++i)
     if (a[i][i] > a[best][best]) best = i;

@@ -97,9 +97,21 @@ void ShapeMatching<Scalar, Dim>::fit_clusters(const PointMatrix& y, int n_active
     if (quad) {
       QMat G = QMat::Zero();
       G.template leftCols<Dim>() = (Scalar(1) - beta) * R;
-      if (quad_ok_[c]) G += beta * (GQ_[c] * Aqq_quad_inv_[c]);
-      else if (linear_ok_[c]) G.template leftCols<Dim>() += beta * linear_goal(Apq_[c] * Aqq_inv_[c], R);
-      else G.template leftCols<Dim>() += beta * R;
+      if (quad_ok_[c]) {
+        // G += beta Apq~ Aqq~^-1 (Sec. 4.3); loops, because Eigen's fixed
+        // 3x9 by 9x9 product expression is slow to instantiate
+        constexpr int T = detail::quadratic_terms<Dim>();
+        for (int r = 0; r < Dim; ++r)
+          for (int k = 0; k < T; ++k) {
+            Scalar sum = 0;
+            for (int l = 0; l < T; ++l) sum += GQ_[c](r, l) * Aqq_quad_inv_[c](l, k);
+            G(r, k) += beta * sum;
+          }
+      } else if (linear_ok_[c]) {
+        G.template leftCols<Dim>() += beta * linear_goal(Apq_[c] * Aqq_inv_[c], R);
+      } else {
+        G.template leftCols<Dim>() += beta * R;
+      }
       GQ_[c] = G;
       return;
     }

@@ -3,9 +3,11 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+
+#include "deform/detail/symmetric_eigen.hpp"
 
 namespace deform::detail {
 
@@ -33,16 +35,20 @@ Eigen::Matrix<Scalar, quadratic_terms<Dim>(), 1> quadratic_lift(const Eigen::Mat
 /// clusters): those fall back to the rigid goal.
 template <class Mat>
 bool invert_moment(const Mat& A, Mat& inverse) {
-  // in double: also sidesteps a GCC 12 -Warray-bounds false positive on
-  // float 2x2 eigen-solvers with AVX-512
-  using MatD = Eigen::Matrix<double, Mat::RowsAtCompileTime, Mat::ColsAtCompileTime>;
-  Eigen::SelfAdjointEigenSolver<MatD> es(A.template cast<double>());
-  if (es.info() != Eigen::Success) return false;
-  const auto ev = es.eigenvalues();
-  const double lo = ev.minCoeff(), hi = ev.maxCoeff();
+  constexpr int N = Mat::RowsAtCompileTime;
+  double d[N][N], v[N][N];  // in double for float bodies too: the test below is relative
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) d[i][j] = static_cast<double>(A(i, j));
+  if (!symmetric_eigen_jacobi(d, v)) return false;
+  double lo = d[0][0], hi = d[0][0];
+  for (int i = 1; i < N; ++i) lo = std::min(lo, d[i][i]), hi = std::max(hi, d[i][i]);
   if (!(hi > 0) || !(lo > 1e-8 * hi)) return false;
-  inverse = (es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose())
-                .template cast<typename Mat::Scalar>();
+  for (int i = 0; i < N; ++i)  // V D^-1 V^T
+    for (int j = i; j < N; ++j) {
+      double sum = 0;
+      for (int k = 0; k < N; ++k) sum += v[i][k] * v[j][k] / d[k][k];
+      inverse(i, j) = inverse(j, i) = static_cast<typename Mat::Scalar>(sum);
+    }
   return true;
 }
 

@@ -28,8 +28,8 @@
 
 #include <unistd.h>
 
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
+#if (defined(__x86_64__) || defined(__i386__)) && !defined(__GNUC__)
+#include <immintrin.h>  // GCC and Clang use the builtin: immintrin.h is slow to parse
 #endif
 
 namespace deform::detail {
@@ -70,20 +70,28 @@ class WorkerPool {
   /// from another thread), or in a forked child.
   template <class Part>
   void run(int threads, int parts, Part&& part) {
+    // Only the trampoline depends on Part: the dispatch below is compiled
+    // once, not once per loop body.
+    run_parts(threads, parts, [](void* ctx, int p) { (*static_cast<std::remove_reference_t<Part>*>(ctx))(p); },
+              const_cast<void*>(static_cast<const void*>(std::addressof(part))));
+  }
+
+  /// run() with the part as call(ctx, p).
+  void run_parts(int threads, int parts, void (*call)(void*, int), void* ctx) {
     if (parts <= 0) return;
     const int helpers = std::min({threads - 1, parts - 1, static_cast<int>(count_.load())});
     if (helpers <= 0 || parts > kMaxParts || inside_part() || getpid() != owner_ || !run_mutex_.try_lock()) {
-      for (int p = 0; p < parts; ++p) part(p);
+      for (int p = 0; p < parts; ++p) call(ctx, p);
       return;
     }
     const auto start = Clock::now();
     if (start < serial_until_) {  // backing off after a stall: the cores are busy
       run_mutex_.unlock();
-      for (int p = 0; p < parts; ++p) part(p);
+      for (int p = 0; p < parts; ++p) call(ctx, p);
       return;
     }
-    call_ = [](void* ctx, int p) { (*static_cast<std::remove_reference_t<Part>*>(ctx))(p); };
-    ctx_ = const_cast<void*>(static_cast<const void*>(std::addressof(part)));
+    call_ = call;
+    ctx_ = ctx;
     error_ = nullptr;
     done_.store(0);
     generation_ = (generation_ + 1) & kGenerationMask;
@@ -174,7 +182,9 @@ class WorkerPool {
     const auto until = std::chrono::steady_clock::now() + kSpin;
     for (int k = 1;; ++k) {
       if (ready()) return true;
-#if defined(__x86_64__) || defined(__i386__)
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__)
+      __builtin_ia32_pause();
+#elif defined(__x86_64__) || defined(__i386__)
       _mm_pause();
 #endif
       if (k % 64 == 0 && std::chrono::steady_clock::now() > until) return ready();
