@@ -70,6 +70,10 @@ class WorkerPool {
   /// from another thread), or in a forked child.
   template <class Part>
   void run(int threads, int parts, Part&& part) {
+    if (parts == 1 || threads <= 1) {  // inline, so that the loop body is optimised where it is written
+      for (int p = 0; p < parts; ++p) part(p);
+      return;
+    }
     // Only the trampoline depends on Part: the dispatch below is compiled
     // once, not once per loop body.
     run_parts(threads, parts, [](void* ctx, int p) { (*static_cast<std::remove_reference_t<Part>*>(ctx))(p); },
