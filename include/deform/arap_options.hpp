@@ -33,7 +33,7 @@ enum class ArapUnhandledComponents {
   KeepInPlace,   ///< the component is left out of the problem: its rows of U are not touched
   FollowNearest  ///< the component moves by the rigid motion that best fits the solved motion of
                  ///< the vertices nearest it at rest (rule: docs/arap.md#components-without-handles);
-                 ///< kept in place when those vertices are collinear
+                 ///< kept in place when those vertices are collinear (2D: coincide)
 };
 /// Old name of ArapUnhandledComponents (docs/migration.md); kept for one release.
 using UnhandledComponents [[deprecated("use ArapUnhandledComponents")]] = ArapUnhandledComponents;

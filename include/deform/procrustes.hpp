@@ -220,6 +220,7 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
     auto weight = [&](Eigen::Index i) { return w.size() == 0 ? 1.0 : double(w(i)); };
     double wsum = 0;
     VecD ac = VecD::Zero(), bc = VecD::Zero();
+    double moment_a = 0, moment_b = 0;  // sum w |a|^2, uncentred: the scale of "coincident"
     for (Eigen::Index i = 0; i < n; ++i) {
       const double wi = weight(i);
       if (!(wi >= 0) || !std::isfinite(wi))
@@ -230,6 +231,8 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
       wsum += wi;
       ac += wi * a;
       bc += wi * b;
+      moment_a += wi * a.squaredNorm();
+      moment_b += wi * b.squaredNorm();
     }
     if (!(wsum > 0)) return Status::invalid_input("fit_rigid: all weights are zero");
     ac /= wsum;
@@ -260,7 +263,7 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
     fit.t = t.template cast<Scalar>();
     fit.scale = Scalar(s);
     fit.residual = Scalar(res);
-    fit.degenerate = detail::spans_too_little<Dim>(CA) || detail::spans_too_little<Dim>(CB);
+    fit.degenerate = detail::spans_too_little<Dim>(CA, moment_a) || detail::spans_too_little<Dim>(CB, moment_b);
     return Status::Ok();
   });
   return fit;

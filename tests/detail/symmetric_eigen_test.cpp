@@ -1,7 +1,7 @@
 // detail/symmetric_eigen.hpp: the Jacobi eigen-decomposition matches Eigen's
 // SelfAdjointEigenSolver (which it replaces) on random, graded,
 // repeated-eigenvalue and rank-deficient matrices, and reports non-finite
-// input; spans_too_little tells degenerate scatters.
+// input; spans_too_little tells degenerate point sets, rounding included.
 #include <catch2/catch.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <type_traits>
 
 #include "deform/detail/symmetric_eigen.hpp"
 
@@ -98,16 +99,36 @@ TEST_CASE("symmetric_eigen_jacobi reports non-finite input and accepts a null V"
   CHECK(std::max(c[0][0], c[1][1]) == Approx(3.0).epsilon(1e-15));
 }
 
-TEST_CASE("spans_too_little tells collinear and coincident scatters from spread ones", "[symmetric_eigen]") {
-  Eigen::Matrix3d line = Eigen::Vector3d(1, 2, 3) * Eigen::Vector3d(1, 2, 3).transpose();
-  CHECK(deform::detail::spans_too_little<3>(line));
-  CHECK(deform::detail::spans_too_little<3>(Eigen::Matrix3d::Zero()));
-  Eigen::Matrix3d plane = line + Eigen::Vector3d(0, 3, -2) * Eigen::Vector3d(0, 3, -2).transpose();
-  CHECK_FALSE(deform::detail::spans_too_little<3>(plane));
+TEST_CASE("spans_too_little tells collinear and coincident sets from spread ones, rounding included", "[symmetric_eigen]") {
+  using deform::detail::spans_too_little;
+  // scatter and uncentred moment of points (rows), as fit_rigid forms them
+  const auto judge = [](const auto& P) {
+    constexpr int Dim = std::decay_t<decltype(P)>::ColsAtCompileTime;
+    const Eigen::Matrix<double, 1, Dim> c = P.colwise().mean();
+    Eigen::Matrix<double, Dim, Dim> C = Eigen::Matrix<double, Dim, Dim>::Zero();
+    double moment = 0;
+    for (Eigen::Index i = 0; i < P.rows(); ++i) {
+      C += (P.row(i) - c).transpose() * (P.row(i) - c);
+      moment += P.row(i).squaredNorm();
+    }
+    return spans_too_little<Dim>(C, moment);
+  };
+  Eigen::Matrix<double, 10, 3> P3;
+  Eigen::Matrix<double, 10, 2> P2;
+  // coincident at a point that is not a binary fraction: the centroid rounds
+  for (int i = 0; i < 10; ++i) P3.row(i) << 0.1, 0.7, -0.3, P2.row(i) << 0.1, 0.7;
+  CHECK(judge(P3));
+  CHECK(judge(P2));
+  // 3D collinear (degenerate), 2D collinear (not: it fixes the rotation)
+  for (int i = 0; i < 10; ++i) P3.row(i) << 0.1 * i, 0.2 * i + 0.3, -0.7 * i, P2.row(i) << 0.1 * i, 0.3 - 0.2 * i;
+  CHECK(judge(P3));
+  CHECK_FALSE(judge(P2));
+  // 3D coplanar, and a 2D set spread tightly far from the origin: not degenerate
+  for (int i = 0; i < 10; ++i) P3.row(i) << std::cos(i), std::sin(i), 0.5, P2.row(i) << 1e3 + 1e-6 * i, 1e3 - 1e-6 * (i % 3);
+  CHECK_FALSE(judge(P3));
+  CHECK_FALSE(judge(P2));
+  CHECK(spans_too_little<3>(Eigen::Matrix3d::Zero(), 0.0));
   Eigen::Matrix3d nan = Eigen::Matrix3d::Identity();
   nan(1, 1) = std::numeric_limits<double>::quiet_NaN();
-  CHECK(deform::detail::spans_too_little<3>(nan));
-  CHECK(deform::detail::spans_too_little<2>(Eigen::Matrix2d::Zero()));
-  // 2D: collinear (rank 1) fixes the rotation; only coincident is too little
-  CHECK_FALSE(deform::detail::spans_too_little<2>(Eigen::Matrix2d(Eigen::Vector2d(1, 0).asDiagonal())));
+  CHECK(spans_too_little<3>(nan, 3.0));
 }

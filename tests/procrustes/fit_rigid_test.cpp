@@ -141,6 +141,16 @@ void degenerate_input() {
   const auto ok = deform::fit_rigid(p.A, p.B);
   CHECK_FALSE(ok.degenerate);
   CHECK((ok.R - p.R).norm() < tol<Scalar>(1e-12, 1e-5));
+  // coincident at a point whose centroid rounds: still degenerate
+  {
+    Pts C(7, Dim), D(7, Dim);
+    for (int i = 0; i < 7; ++i) {
+      C.row(i).setConstant(Scalar(0.1));
+      D.row(i).setConstant(Scalar(-0.7));
+    }
+    const auto fit_point = deform::fit_rigid(C, D);
+    CHECK(fit_point.degenerate);
+  }
   // 2D: collinear points still fix the rotation
   if (Dim == 2) {
     auto line = make_problem<Scalar, Dim>(10, 0, 1, 5);

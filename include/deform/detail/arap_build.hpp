@@ -327,7 +327,9 @@ Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatri
     std::vector<unsigned char> followed(static_cast<std::size_t>(n));
     for (int v = 0; v < n; ++v) followed[v] = referenced[v] && !excluded[comp[v]];
     m.followers.build(m.V_in.data(), n, comp.data(), follower_components, followed,
-                      [](const Eigen::Matrix<double, Dim, Dim>& C) { return detail::spans_too_little<Dim>(C); });
+                      [](const Eigen::Matrix<double, Dim, Dim>& C, double moment) {
+                        return detail::spans_too_little<Dim>(C, moment);
+                      });
     m.diagonal = 0;
     {
       VecD lo = VecD::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
@@ -402,7 +404,9 @@ Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatri
   if (const int f = m.followers.count(); f > 0) {
     const int kept = m.followers.kept();
     if (f > kept) add(to_string(f - kept) + " components without handles follow the geometry nearest them");
-    if (kept) add(to_string(kept) + " kept in place (the vertices nearest them are collinear)");
+    if (kept)
+      add(to_string(kept) + (Dim == 3 ? " kept in place (the vertices nearest them are collinear)"
+                                      : " kept in place (the vertices nearest them coincide)"));
   }
   if (unreferenced) add(to_string(unreferenced) + " vertices referenced by no simplex left as they are");
   m.note = note;

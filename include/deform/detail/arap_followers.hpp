@@ -50,8 +50,9 @@ struct ArapFollowers {
 
   /// rest: #V by Dim row-major; comp: per vertex, its component;
   /// follower_components: the components that follow; followed: per vertex,
-  /// 1 if it may be picked. spans_too_little(C): the weighted scatter C of
-  /// the picks' rest positions does not determine a rotation.
+  /// 1 if it may be picked. spans_too_little(C, moment): the weighted scatter
+  /// C of the picks' rest positions (moment: their uncentred sum w |a|^2)
+  /// does not determine a rotation.
   template <class TooLittle>
   void build(const double* rest, int n, const int* comp, const std::vector<int>& follower_components,
              const std::vector<unsigned char>& followed, TooLittle&& spans_too_little) {
@@ -100,11 +101,13 @@ struct ArapFollowers {
         }
       }
       source_start.push_back(static_cast<int>(sources.size()));
-      double wsum = 0;
+      double wsum = 0, moment = 0;
       VecD ac = VecD::Zero();
       for (std::size_t i = first; i < sources.size(); ++i) {
+        const Eigen::Map<const VecD> a(&rest[std::size_t(sources[i]) * Dim]);
         wsum += weights[i];
-        ac += weights[i] * Eigen::Map<const VecD>(&rest[std::size_t(sources[i]) * Dim]);
+        ac += weights[i] * a;
+        moment += weights[i] * a.squaredNorm();
       }
       if (wsum > 0) ac /= wsum;
       rest_centroid[f] = ac;
@@ -113,7 +116,7 @@ struct ArapFollowers {
         const VecD a = Eigen::Map<const VecD>(&rest[std::size_t(sources[i]) * Dim]) - ac;
         C.noalias() += weights[i] * a * a.transpose();
       }
-      moves[f] = wsum > 0 && !spans_too_little(C);
+      moves[f] = wsum > 0 && !spans_too_little(C, moment);
     }
   }
 

@@ -3,9 +3,8 @@
 //
 // It replaces Eigen's SelfAdjointEigenSolver for the fixed sizes the library
 // needs (2 to 9): plain loops over a double array instantiate in a fraction of
-// the time the Householder tridiagonalisation does, and Jacobi's method is
-// accurate to high relative precision in every eigenvalue (Demmel & Veselic
-// 1992), which the conditioning tests below rely on.
+// the time the Householder tridiagonalisation does, and its eigenvalues are
+// as accurate (to about eps |A|), which is what its callers' tests need.
 #pragma once
 
 #include <algorithm>
@@ -70,11 +69,15 @@ bool symmetric_eigen_jacobi(double (&a)[N][N], double (*v)[N]) {
   return false;
 }
 
-/// Rank-deficiency test of a weighted centred point set from its Dim x Dim
-/// scatter C: the set spans fewer than Dim - 1 dimensions (3D: collinear, 2D:
-/// coincident). Non-finite C counts as degenerate.
+/// Rank-deficiency test of a weighted point set from its centred Dim x Dim
+/// scatter C = sum w (a - a_c)(a - a_c)^T and the uncentred second moment
+/// moment = sum w |a|^2: the set spans fewer than Dim - 1 dimensions (3D:
+/// collinear, 2D: coincident). Points that coincide leave in C only the
+/// rounding of their centroid (about eps^2 moment), not an exact zero, so the
+/// spread is judged against the moment; a line against its own length.
+/// Non-finite C counts as degenerate.
 template <int Dim, class Mat>
-bool spans_too_little(const Mat& C) {
+bool spans_too_little(const Mat& C, double moment) {
   double a[Dim][Dim];
   for (int i = 0; i < Dim; ++i)
     for (int j = 0; j < Dim; ++j) a[i][j] = static_cast<double>(C(i, j));
@@ -82,10 +85,11 @@ bool spans_too_little(const Mat& C) {
   double ev[Dim];
   for (int i = 0; i < Dim; ++i) ev[i] = a[i][i];
   std::sort(ev, ev + Dim);
-  // rank < Dim - 1: the (Dim - 1)-th largest eigenvalue, ascending index 1,
-  // is zero to the rounding of the scatter (~1e-16 top)
   const double top = ev[Dim - 1];
-  return !(top > 0) || ev[1] <= 1e-12 * top;
+  if (!(top > 1e-24 * moment)) return true;  // a spread of at most 1e-12 of the points' size: one point
+  // rank < Dim - 1: the (Dim - 1)-th largest eigenvalue (ascending index 1)
+  // is zero to the rounding of the scatter (~1e-16 top)
+  return ev[1] <= 1e-12 * top;
 }
 
 }  // namespace deform::detail
