@@ -70,12 +70,10 @@ class WorkerPool {
   /// from another thread), or in a forked child.
   template <class Part>
   void run(int threads, int parts, Part&& part) {
-    if (parts == 1 || threads <= 1) {  // inline, so that the loop body is optimised where it is written
-      for (int p = 0; p < parts; ++p) part(p);
-      return;
-    }
     // Only the trampoline depends on Part: the dispatch below is compiled
-    // once, not once per loop body.
+    // once, not once per loop body. One thread takes it too, so that each
+    // body stays a function of its own rather than being inlined into a
+    // large caller, which was slower (docs/performance.md).
     run_parts(threads, parts, [](void* ctx, int p) { (*static_cast<std::remove_reference_t<Part>*>(ctx))(p); },
               const_cast<void*>(static_cast<const void*>(std::addressof(part))));
   }
