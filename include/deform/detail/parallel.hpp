@@ -11,6 +11,15 @@
 #include <omp.h>
 #endif
 
+// The loop over a part is compiled with its body inlined: left to the
+// inliner, a large translation unit can keep the body a call per item, which
+// cost the explicit shape-matching step several percent (docs/performance.md).
+#if defined(__GNUC__)
+#define DEFORM_FLATTEN __attribute__((flatten))
+#else
+#define DEFORM_FLATTEN
+#endif
+
 namespace deform::detail {
 
 /// Threads for an option's value: n > 0 is n; 0 is OpenMP's default
@@ -47,7 +56,7 @@ inline long part_begin(long n, int p, int parts) { return static_cast<long>(stat
 template <class Body>
 void parallel_for(int n, int threads, Body&& body, int grain = kCheapItems) {
   const int parts = part_count(n, threads, grain);
-  parallel_parts(threads, parts, [&](int p) {
+  parallel_parts(threads, parts, [&](int p) DEFORM_FLATTEN {
     const int b = static_cast<int>(part_begin(n, p, parts)), e = static_cast<int>(part_begin(n, p + 1, parts));
     for (int i = b; i < e; ++i) body(i);
   });
