@@ -260,6 +260,11 @@ class ShapeMatching {
   /// goal matrix of the mode. Mueller et al. 2005, Eq. 7-9 (rigid), 12-14
   /// (linear), Sec. 4.3 (quadratic); plasticity after Sec. 4.4.
   void fit_clusters(const PointMatrix& y, int n_active, double dt);
+  /// fit_clusters()' goal of cluster c in Quadratic mode (Sec. 4.3) and with
+  /// a plastic rest state (Sec. 4.4): not inlined, so that the flattened loop
+  /// over the clusters holds only the common path.
+  DEFORM_NOINLINE void quadratic_goal(int c, const Mat& R, Scalar beta);
+  DEFORM_NOINLINE void plastic_goal(int c, const Mat& R, Scalar beta, double dt);
 
   static Mat linear_goal(Mat A, const Mat& R);
 

@@ -95,24 +95,7 @@ void ShapeMatching<Scalar, Dim>::fit_clusters(const PointMatrix& y, int n_active
     if (!R.allFinite()) R = R_[c];  // keep the last good rotation
     R_[c] = R;
     if (quad) {
-      QMat G = QMat::Zero();
-      G.template leftCols<Dim>() = (Scalar(1) - beta) * R;
-      if (quad_ok_[c]) {
-        // G += beta Apq~ Aqq~^-1 (Sec. 4.3); loops, because Eigen's fixed
-        // 3x9 by 9x9 product expression is slow to instantiate
-        constexpr int T = detail::quadratic_terms<Dim>();
-        for (int r = 0; r < Dim; ++r)
-          for (int k = 0; k < T; ++k) {
-            Scalar sum = 0;
-            for (int l = 0; l < T; ++l) sum += GQ_[c](r, l) * Aqq_quad_inv_[c](l, k);
-            G(r, k) += beta * sum;
-          }
-      } else if (linear_ok_[c]) {
-        G.template leftCols<Dim>() += beta * linear_goal(Apq_[c] * Aqq_inv_[c], R);
-      } else {
-        G.template leftCols<Dim>() += beta * R;
-      }
-      GQ_[c] = G;
+      quadratic_goal(c, R, beta);
       return;
     }
     if (!opt_.plasticity) {
@@ -121,29 +104,56 @@ void ShapeMatching<Scalar, Dim>::fit_clusters(const PointMatrix& y, int n_active
                   : R;
       return;
     }
-    // Plastic rest state S_p: q_eff = S_p q; Apq_ already holds Apq S_p^T.
-    if (!linear_ok_[c]) {
-      G_[c] = R * Sp_[c];
-      return;
-    }
-    const Mat Spinv = Sp_[c].inverse();
-    // A relative to the plastic rest shape: Apq_eff Aqq_eff^-1 = Apq Aqq^-1 Sp^-1
-    Mat A = (Apq_[c] * Spinv.transpose()) * Aqq_inv_[c] * Spinv;
-    const Mat Ab = linear_goal(A, R);
-    const Mat Gm = opt_.mode == ShapeMatchingMode::Linear ? Mat((Scalar(1) - beta) * R + beta * Ab) : R;
-    G_[c] = Gm * Sp_[c];
-    const Mat S = R.transpose() * Ab - Mat::Identity();
-    if (S.norm() > Scalar(opt_.plastic_yield)) {
-      Mat Sp = (Mat::Identity() + Scalar(dt * opt_.plastic_creep) * S) * Sp_[c];
-      const Scalar d = Sp.determinant();
-      if (d > Scalar(0)) {
-        Sp /= std::pow(d, Scalar(1) / Scalar(Dim));
-        const Scalar dev = (Sp - Mat::Identity()).norm();
-        if (dev > Scalar(opt_.plastic_max)) Sp = Mat::Identity() + (Sp - Mat::Identity()) * (Scalar(opt_.plastic_max) / dev);
-        if (Sp.allFinite()) Sp_[c] = Sp;
-      }
-    }
+    plastic_goal(c, R, beta, dt);
   }, detail::kCostlyItems);
+}
+
+template <class Scalar, int Dim>
+void ShapeMatching<Scalar, Dim>::quadratic_goal(int c, const Mat& R, Scalar beta) {
+  QMat G = QMat::Zero();
+  G.template leftCols<Dim>() = (Scalar(1) - beta) * R;
+  if (quad_ok_[c]) {
+    // G += beta Apq~ Aqq~^-1 (Sec. 4.3); loops, because Eigen's fixed
+    // 3x9 by 9x9 product expression is slow to instantiate
+    constexpr int T = detail::quadratic_terms<Dim>();
+    for (int r = 0; r < Dim; ++r)
+      for (int k = 0; k < T; ++k) {
+        Scalar sum = 0;
+        for (int l = 0; l < T; ++l) sum += GQ_[c](r, l) * Aqq_quad_inv_[c](l, k);
+        G(r, k) += beta * sum;
+      }
+  } else if (linear_ok_[c]) {
+    G.template leftCols<Dim>() += beta * linear_goal(Apq_[c] * Aqq_inv_[c], R);
+  } else {
+    G.template leftCols<Dim>() += beta * R;
+  }
+  GQ_[c] = G;
+}
+
+template <class Scalar, int Dim>
+void ShapeMatching<Scalar, Dim>::plastic_goal(int c, const Mat& R, Scalar beta, double dt) {
+  // Plastic rest state S_p: q_eff = S_p q; Apq_ already holds Apq S_p^T.
+  if (!linear_ok_[c]) {
+    G_[c] = R * Sp_[c];
+    return;
+  }
+  const Mat Spinv = Sp_[c].inverse();
+  // A relative to the plastic rest shape: Apq_eff Aqq_eff^-1 = Apq Aqq^-1 Sp^-1
+  Mat A = (Apq_[c] * Spinv.transpose()) * Aqq_inv_[c] * Spinv;
+  const Mat Ab = linear_goal(A, R);
+  const Mat Gm = opt_.mode == ShapeMatchingMode::Linear ? Mat((Scalar(1) - beta) * R + beta * Ab) : R;
+  G_[c] = Gm * Sp_[c];
+  const Mat S = R.transpose() * Ab - Mat::Identity();
+  if (S.norm() > Scalar(opt_.plastic_yield)) {
+    Mat Sp = (Mat::Identity() + Scalar(dt * opt_.plastic_creep) * S) * Sp_[c];
+    const Scalar d = Sp.determinant();
+    if (d > Scalar(0)) {
+      Sp /= std::pow(d, Scalar(1) / Scalar(Dim));
+      const Scalar dev = (Sp - Mat::Identity()).norm();
+      if (dev > Scalar(opt_.plastic_max)) Sp = Mat::Identity() + (Sp - Mat::Identity()) * (Scalar(opt_.plastic_max) / dev);
+      if (Sp.allFinite()) Sp_[c] = Sp;
+    }
+  }
 }
 
 template <class Scalar, int Dim>
