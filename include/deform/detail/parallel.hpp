@@ -12,8 +12,8 @@
 #endif
 
 // The loop over a part is compiled with its body inlined: left to the
-// inliner, a large translation unit can keep the body a call per item, which
-// cost the explicit shape-matching step several percent (docs/performance.md).
+// inliner, a large translation unit can keep the body a call per item
+// (docs/performance.md).
 // DEFORM_NOINLINE keeps a cold branch of a loop body out of the flattened loop.
 #if defined(__GNUC__)
 #define DEFORM_FLATTEN __attribute__((flatten))
