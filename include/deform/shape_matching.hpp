@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "deform/clusters.hpp"
+#include "deform/detail/compiler.hpp"
 #include "deform/detail/guard.hpp"
 #include "deform/detail/parallel.hpp"
 #include "deform/detail/shape_matching_kernels.hpp"

@@ -5,22 +5,11 @@
 #include <algorithm>
 #include <exception>
 
+#include "deform/detail/compiler.hpp"
 #include "deform/detail/worker_pool.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
-#endif
-
-// The loop over a part is compiled with its body inlined: left to the
-// inliner, a large translation unit can keep the body a call per item
-// (docs/performance.md).
-// DEFORM_NOINLINE keeps a cold branch of a loop body out of the flattened loop.
-#if defined(__GNUC__)
-#define DEFORM_FLATTEN __attribute__((flatten))
-#define DEFORM_NOINLINE __attribute__((noinline))
-#else
-#define DEFORM_FLATTEN
-#define DEFORM_NOINLINE
 #endif
 
 namespace deform::detail {
