@@ -166,7 +166,8 @@ class ArapSolver {
                            std::vector<int>& rows, std::vector<double>& vals);
 
   /// handle_of: per vertex, its index in handles or -1.
-  static Status index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of);
+  static Status index_handles(const std::vector<int>& handles, int n, const std::vector<int>& roi,
+                              std::vector<int>& handle_of);
 
   /// Same mesh and an equal ArapSetup as the model.
   bool same_problem(const detail::DenseReader& V, const detail::DenseReader& F, const ArapOptions& o) const;

@@ -94,7 +94,8 @@ struct ArapSetup {
   /// Vertices outside stay where solve()'s U has them (those next to the ROI
   /// are its fixed boundary), so that regions can be edited one after
   /// another; only simplices that affect the ROI are kept, so the factor is
-  /// of the ROI's size.
+  /// of the ROI's size. Every handle must lie in the ROI (InvalidInput
+  /// names the first that does not).
   std::vector<int> roi;
 
   /// Every field above, in order: operator== compares these, so a field

@@ -22,8 +22,10 @@
 
 #include "deform/clusters.hpp"
 #include "deform/detail/compiler.hpp"
+#include "deform/detail/format.hpp"
 #include "deform/detail/guard.hpp"
 #include "deform/detail/parallel.hpp"
+#include "deform/detail/reset_on_move.hpp"
 #include "deform/detail/shape_matching_kernels.hpp"
 #include "deform/detail/shape_matching_lattice.hpp"
 #include "deform/detail/union_find.hpp"
@@ -60,11 +62,13 @@ class ShapeMatching {
   virtual ~ShapeMatching() = default;
   /// Copies the whole simulation state.
   ShapeMatching(const ShapeMatching&) = default;
-  /// Moves the whole simulation state.
+  /// Moves the whole simulation state; the source is left empty
+  /// (NotInitialized).
   ShapeMatching(ShapeMatching&&) = default;
   /// Copies the whole simulation state.
   ShapeMatching& operator=(const ShapeMatching&) = default;
-  /// Moves the whole simulation state.
+  /// Moves the whole simulation state; the source is left empty
+  /// (NotInitialized).
   ShapeMatching& operator=(ShapeMatching&&) = default;
 
   /// rest_positions: #P by Dim; masses: #P (> 0, finite); clusters: particle
@@ -128,7 +132,7 @@ class ShapeMatching {
   /// #P (0 before compute).
   int num_particles() const noexcept { return n_; }
   /// Number of clusters (0 before compute).
-  int num_clusters() const noexcept { return static_cast<int>(offset_.size()) - 1; }
+  int num_clusters() const noexcept { return offset_.empty() ? 0 : static_cast<int>(offset_.size()) - 1; }
 
   /// #P by Dim.
   const PointMatrix& positions() const noexcept { return x_; }
@@ -177,8 +181,12 @@ class ShapeMatching {
   bool is_asleep(int i) const noexcept { return i >= 0 && i < n_ && asleep_[i]; }
 
 
-  /// Current rotation of cluster c (from the last fit).
-  const Mat& rotation(int c) const noexcept { return R_[static_cast<size_t>(c)]; }
+  /// Current rotation of cluster c (from the last fit); the identity for an
+  /// index out of range.
+  const Mat& rotation(int c) const noexcept {
+    static const Mat identity = Mat::Identity();
+    return c >= 0 && static_cast<size_t>(c) < R_.size() ? R_[static_cast<size_t>(c)] : identity;
+  }
 
   /// Kinetic energy 1/2 sum m |v|^2.
   double kinetic_energy() const noexcept {
@@ -220,6 +228,11 @@ class ShapeMatching {
 
   Status compute_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses,
                       const std::vector<std::vector<int>>& clusters, const ShapeMatchingOptions& options);
+  /// The Quadratic mode's rest data (Mueller et al. 2005, Sec. 4.3): each
+  /// incidence's centred quadratic terms q~ and each cluster's Aqq~^-1, from
+  /// the linear rest data q_. compute() builds them for a Quadratic mode,
+  /// set_options() when the mode becomes Quadratic later.
+  void build_quadratic_rest();
   Status compute_lattice_impl(const Eigen::MatrixXd& X0, const Eigen::VectorXd& masses, double spacing,
                               int half_width, const ShapeMatchingOptions& options);
 
@@ -241,6 +254,10 @@ class ShapeMatching {
   Vec cluster_centroid(const PointMatrix& y, int c) const;
 
   void setup_planes();
+  /// A plane n . x >= d as a unit normal and its offset in Scalar, scaled in
+  /// double first (a normal of 1e30 or 1e-30 is valid, whose length float
+  /// cannot hold); false when the normal is zero or either is not finite.
+  static bool unit_plane(const std::array<double, 3>& n, double d, Vec& unit_n, Scalar& unit_d);
 
   double cluster_k(int c) const {
     return opt_.cluster_stiffness.empty() ? opt_.stiffness : opt_.cluster_stiffness[static_cast<size_t>(c)];
@@ -308,9 +325,11 @@ class ShapeMatching {
   }
 
   // ---------------------------------------------------------------- state
-  Status info_ = Status::not_initialized("ShapeMatching: compute() not called");
-  bool initialized_ = false;
-  int n_ = 0;
+  // A move leaves the source as never computed (an empty object that says so).
+  detail::ResetOnMove<Status> info_{Status::not_initialized("ShapeMatching: compute() not called"),
+                                    Status::not_initialized("moved from")};
+  detail::ResetOnMove<bool> initialized_{false, false};
+  detail::ResetOnMove<int> n_{0, 0};
   ShapeMatchingOptions opt_;
   int threads_ = 1;
   PointMatrix x0_, x_, v_, xp_, xn_, yprev_;
@@ -335,6 +354,7 @@ class ShapeMatching {
   std::vector<int> still_;
   std::vector<Vec> plane_n_;
   std::vector<Scalar> plane_d_;
+  int planes_version_ = 0;  // counts the changes of plane_n_, plane_d_ (kept contacts name planes by index)
   Vec gravity_ = Vec::Zero();
   Scalar scale_ = 1;
   detail::LatticeSums<Scalar, Dim> lattice_;

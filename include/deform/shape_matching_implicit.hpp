@@ -122,6 +122,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   using Base::pinned_;
   using Base::plane_d_;
   using Base::plane_n_;
+  using Base::planes_version_;
   using Base::project_contacts;
   using Base::q_;
   using Base::qq_;
@@ -166,6 +167,7 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
   static constexpr double kContactGap = 1e-9;
   detail::ImplicitContacts<Dim> contacts_;    // contact forces of the global step, kept for the factor
   detail::ContactHalfSpaces<Dim> half_spaces_;  // the planes of the current step, shifted
+  int contact_planes_version_ = 0;              // the base's planes_version_ that contacts_ refers to
   bool analyzed_ = false;  // A_'s pattern has been analysed by llt_
   int npinned_ = 0;
   double total_mass_ = 0;  // sum of the masses, for the momentum shift of partial CG solves

@@ -99,6 +99,48 @@ TEST_CASE("ARAP bad input: handles out of range or repeated") {
   CHECK(mentions(solver.info(), "vertex " + std::to_string(s.h[2]) + " is repeated"));
 }
 
+TEST_CASE("ARAP bad input: a handle outside the ROI is named, on compute and on update_handles") {
+  Scene s = bar();  // handles at both ends, x = 0 and x = 2
+  ArapOptions o;
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i)
+    if (s.V(i, 0) < 1.5) o.roi.push_back(static_cast<int>(i));
+  ArapSolver<double, 3> solver;
+  solver.compute(s.V, s.F, s.h, o);
+  CHECK(solver.info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "outside roi"));
+  std::vector<int> left;  // the handles inside the ROI
+  for (int v : s.h)
+    if (s.V(v, 0) < 1.5) left.push_back(v);
+  REQUIRE(solver.compute(s.V, s.F, left, o).info().ok());
+  std::vector<int> more = left;
+  more.push_back(s.h.back());  // at x = 2, outside
+  solver.update_handles(more);
+  CHECK(solver.info().code() == StatusCode::InvalidInput);
+  CHECK(mentions(solver.info(), "handle " + std::to_string(more.size() - 1)));
+  // the earlier handle set stays usable
+  Eigen::MatrixXd U = s.V;
+  CHECK(solver.solve(s.V(left, Eigen::all), U).status.ok());
+}
+
+TEST_CASE("ARAP: U's handle rows are not read unless the first rotations come from U") {
+  Scene s = bar();
+  ArapSolver<double, 3> solver;
+  REQUIRE(solver.compute(s.V, s.F, s.h).info().ok());
+  Eigen::MatrixXd clean = s.V, with_nan = s.V;
+  with_nan(s.h[0], 1) = std::nan("");
+  REQUIRE(solver.solve(s.P, clean).status.ok());
+  REQUIRE(solver.solve(s.P, with_nan).status.ok());
+  CHECK(with_nan == clean);
+  ArapOptions guess;
+  guess.initial_rotations = deform::ArapInitialRotations::FromGuess;
+  REQUIRE(solver.compute(s.V, s.F, s.h, guess).info().ok());
+  with_nan = s.V;
+  with_nan(s.h[0], 1) = std::nan("");
+  const auto r = solver.solve(s.P, with_nan);
+  CHECK(r.status.code() == StatusCode::InvalidInput);
+  CHECK(mentions(r.status, "U(" + std::to_string(s.h[0]) + ", 1)"));
+}
+
 TEST_CASE("ARAP bad input: handle_positions and U of the wrong size, NaN targets, U untouched") {
   Scene s = bar();
   ArapSolver<double, 3> solver;

@@ -72,12 +72,14 @@ TEST_CASE("a moved-from ARAP solver is not ready and the moved-to one solves") {
   CHECK(U == t.V);
   CHECK(a.diagnostics().factorizations == 0);
   CHECK(std::isnan(a.energy(t.V)));
+  CHECK(a.info().code() == deform::StatusCode::NotInitialized);  // NOLINT(bugprone-use-after-move)
   REQUIRE(b.solve(t.P, U).status.ok());
   CHECK(U == expected);
   Eigen::MatrixXd again = t.V, U2 = t.V;
   REQUIRE(reference.solve(t.P, again).status.ok());  // the second solve of each, from the same state
   deform::ArapSolver<double, 3> c;
   c = std::move(b);
+  CHECK(b.info().code() == deform::StatusCode::NotInitialized);  // NOLINT(bugprone-use-after-move)
   REQUIRE(c.solve(t.P, U2).status.ok());
   CHECK(U2 == again);
   CHECK(b.solve(t.P, U).status.code() == deform::StatusCode::NotInitialized);  // NOLINT(bugprone-use-after-move)

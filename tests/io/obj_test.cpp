@@ -383,6 +383,9 @@ TEST_CASE("obj: lone CR line ends (classic Mac OS) and mixed ends") {
     CHECK(F.rows() == 1);
   }
   expect_error("v 0 0 0\rv 1 0 0\rf 1 2 x\r", 3, "face corner");
+  // the up-front scan for binary data counts lines as the parse does
+  expect_error(std::string("v 0 0 0\rv 1 0 0\rv 0 1 0\r\0f 1 2 3\r", 33), 4, "binary data (NUL byte)");
+  expect_error(std::string("v 0 0 0\r\nv 1 0 0\r\n\0", 19), 3, "binary data (NUL byte)");
 }
 
 TEST_CASE("obj: lines read are reported up to the failing line") {

@@ -4,6 +4,8 @@
 #include <deform/mesh/checks.hpp>
 #include <deform/mesh/generators.hpp>
 
+#include <algorithm>
+#include <array>
 #include <filesystem>
 #include <set>
 #include <utility>
@@ -74,6 +76,20 @@ TEST_CASE("non-manifold edges: three faces on one edge") {
   REQUIRE(nm.size() == 1);
   CHECK(nm[0] == std::array<int, 2>{0, 1});
   CHECK(non_manifold_edges(faces({{0, 1, 2}, {0, 2, 3}}), 4).empty());
+}
+
+TEST_CASE("boundary loops: with inconsistently oriented faces every boundary edge is in a chain") {
+  // (0,1,2) and (1,2,3) disagree on edge 1-2: the boundary half edges are
+  // 0->1, 2->0, 2->3, 3->1, and no closed walk follows them all
+  const auto chains = boundary_loops(faces({{0, 1, 2}, {1, 2, 3}}), 4);
+  std::vector<std::array<int, 2>> edges;
+  for (const auto& c : chains) {
+    REQUIRE(c.size() >= 2);
+    for (size_t i = 0; i + 1 < c.size(); ++i) edges.push_back({c[i], c[i + 1]});
+  }
+  std::sort(edges.begin(), edges.end());
+  const std::vector<std::array<int, 2>> expected{{0, 1}, {2, 0}, {2, 3}, {3, 1}};
+  CHECK(edges == expected);
 }
 
 TEST_CASE("boundary loops: square, closed tube, oriented grid, bow tie") {

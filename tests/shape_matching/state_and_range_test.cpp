@@ -96,6 +96,54 @@ TEST_CASE("float shape matching rejects input that is finite only in double") {
   CHECK(sim.positions() == x);
 }
 
+TEST_CASE("float shape matching rejects options that are finite only in double, naming them") {
+  struct Case {
+    const char* name;
+    void (*set)(deform::ShapeMatchingOptions&);
+  };
+  const Case cases[] = {
+      {"gravity", [](deform::ShapeMatchingOptions& o) { o.gravity = {0, -1e39, 0}; }},
+      {"ground_height", [](deform::ShapeMatchingOptions& o) { o.ground = true, o.ground_height = 1e39; }},
+      {"stiffness", [](deform::ShapeMatchingOptions& o) {
+         o.integrator = deform::ShapeMatchingIntegrator::Implicit;
+         o.stiffness = 1e39;
+       }},
+      {"plane 0", [](deform::ShapeMatchingOptions& o) { o.planes = {{{{0, 1, 0}}, 1e39}}; }},
+  };
+  deform::ShapeMatchingImplicit<float, 3> sim;
+  REQUIRE(sim.compute(unit_box(), Eigen::VectorXd::Ones(8), kWholeBox, no_gravity()).info().ok());
+  for (const Case& c : cases) {
+    INFO(c.name);
+    deform::ShapeMatchingOptions o = no_gravity();
+    c.set(o);
+    const deform::Status s = sim.set_options(o);
+    CHECK(s.code() == deform::StatusCode::InvalidInput);
+    CHECK(s.message().find(c.name) != std::string::npos);
+    deform::ShapeMatchingImplicit<float, 3> fresh;
+    CHECK(fresh.compute(unit_box(), Eigen::VectorXd::Ones(8), kWholeBox, o).info().code() ==
+          deform::StatusCode::InvalidInput);
+  }
+}
+
+TEST_CASE("a plane normal too long or too short for float is normalised in double") {
+  for (double length : {1e30, 1e-30}) {
+    INFO("normal length " << length);
+    deform::ShapeMatchingOptions o;
+    o.stiffness = 0.5;
+    o.planes = {{{{0, length, 0}}, 0}};
+    deform::ShapeMatching<float, 3> sim;
+    Eigen::MatrixXd X = unit_box();
+    X.col(1).array() += 0.5;
+    REQUIRE(sim.compute(X, Eigen::VectorXd::Ones(8), kWholeBox, o).info().ok());
+    for (int k = 0; k < 120; ++k) REQUIRE(sim.step(1.0 / 60).status.ok());
+    CHECK(sim.positions().col(1).minCoeff() > -1e-4f);  // resting on the plane y = 0
+  }
+  deform::ShapeMatchingOptions o;
+  o.planes = {{{{0, 1e200, 0}}, 0}};  // its squared length overflows in double
+  deform::ShapeMatching<double, 3> sim;
+  CHECK(sim.compute(unit_box(), Eigen::VectorXd::Ones(8), kWholeBox, o).info().ok());
+}
+
 TEST_CASE("lattice clusters: cell indices that would overflow are an error") {
   std::vector<std::vector<int>> clusters{{7}};
   Eigen::MatrixXd X(2, 3);

@@ -204,3 +204,19 @@ TEST_CASE("implicit contact: a pinned particle takes no contact, bad input keeps
   CHECK(sim.set_options(bad).code() == deform::StatusCode::InvalidInput);
   CHECK(sim.positions() == before);
 }
+
+TEST_CASE("changing the planes with set_options lets go of the contacts on the old ones") {
+  deform::ShapeMatchingOptions o = implicit(1e5);
+  o.planes = {{{{1, 0, 0}}, -10}, {{{0, 1, 0}}, 0}};  // the floor is plane 1
+  Sim sim;
+  REQUIRE(sim.compute_lattice(box(3, 0.0), Eigen::VectorXd::Ones(27), kSpacing, 1, o).info().ok());
+  for (int k = 0; k < 30; ++k) REQUIRE(sim.step(1.0 / 60).status.ok());
+  REQUIRE(sim.positions().col(1).minCoeff() > -1e-6);  // resting on the floor
+  deform::ShapeMatchingOptions lower = o;
+  lower.planes = {{{{0, 1, 0}}, -1}};  // one plane: the floor, 1 m lower
+  REQUIRE(sim.set_options(lower).ok());
+  for (int k = 0; k < 120; ++k) REQUIRE(sim.step(1.0 / 60).status.ok());
+  // it fell the metre and rests on the new floor
+  CHECK(sim.positions().col(1).minCoeff() == Approx(-1.0).margin(1e-3));
+  CHECK(sim.positions().col(1).minCoeff() > -1.0 - 1e-6);
+}

@@ -64,11 +64,14 @@ ArapSolver<Scalar, Dim>::~ArapSolver() = default;
 // A moved-from solver is not ready: it holds no model.
 template <class Scalar, int Dim>
 ArapSolver<Scalar, Dim>::ArapSolver(ArapSolver&& o) noexcept
-    : model_(std::move(o.model_)), info_(std::move(o.info_)), ready_(std::exchange(o.ready_, false)) {}
+    : model_(std::move(o.model_)),
+      info_(std::exchange(o.info_, Status::not_initialized("moved from"))),  // short: no allocation
+      ready_(std::exchange(o.ready_, false)) {}
 template <class Scalar, int Dim>
 ArapSolver<Scalar, Dim>& ArapSolver<Scalar, Dim>::operator=(ArapSolver&& o) noexcept {
+  if (this == &o) return *this;
   model_ = std::move(o.model_);
-  info_ = std::move(o.info_);
+  info_ = std::exchange(o.info_, Status::not_initialized("moved from"));
   ready_ = std::exchange(o.ready_, false);
   return *this;
 }
@@ -123,9 +126,6 @@ Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatri
                                      " is out of range [0, " + to_string(n) + ")");
       S[s * nv + c] = static_cast<int>(idx);
     }
-  std::vector<int> handle_of;
-  const Status hs = index_handles(handles, n, handle_of);
-  if (!hs.ok()) return hs;
   std::vector<unsigned char> in_roi(static_cast<std::size_t>(n), o.roi.empty() ? 1 : 0);
   for (std::size_t r = 0; r < o.roi.size(); ++r) {
     const int v = o.roi[r];
@@ -133,6 +133,9 @@ Status ArapSolver<Scalar, Dim>::build(const Eigen::MatrixXd& V, const IndexMatri
       return Status::invalid_input("ARAP: roi[" + to_string(r) + "] = " + to_string(v) + " is out of range [0, " + to_string(n) + ")");
     in_roi[v] = 1;
   }
+  std::vector<int> handle_of;
+  const Status hs = index_handles(handles, n, o.roi, handle_of);
+  if (!hs.ok()) return hs;
 
   // Cotangent weights; degenerate simplices are skipped.
   std::vector<double> w(ns * ne);

@@ -12,7 +12,8 @@
 namespace deform {
 
 template <class Scalar, int Dim>
-Status ArapSolver<Scalar, Dim>::index_handles(const std::vector<int>& handles, int n, std::vector<int>& handle_of) {
+Status ArapSolver<Scalar, Dim>::index_handles(const std::vector<int>& handles, int n, const std::vector<int>& roi,
+                                              std::vector<int>& handle_of) {
   using std::to_string;
   handle_of.assign(static_cast<std::size_t>(n), -1);
   for (std::size_t h = 0; h < handles.size(); ++h) {
@@ -23,6 +24,16 @@ Status ArapSolver<Scalar, Dim>::index_handles(const std::vector<int>& handles, i
       return Status::invalid_input("ARAP: vertex " + to_string(v) + " is repeated: handles " + to_string(handle_of[v]) + " and " + to_string(h));
     handle_of[v] = static_cast<int>(h);
   }
+  if (roi.empty()) return Status::Ok();
+  // A handle outside the ROI would be written to its target while its
+  // neighbours outside stay where U has them: the mesh would tear there.
+  std::vector<unsigned char> in_roi(static_cast<std::size_t>(n), 0);
+  for (const int v : roi)
+    if (v >= 0 && v < n) in_roi[v] = 1;
+  for (std::size_t h = 0; h < handles.size(); ++h)
+    if (!in_roi[handles[h]])
+      return Status::invalid_input("ARAP: handle " + to_string(h) + " (vertex " + to_string(handles[h]) +
+                                   ") is outside roi: a handle must be a vertex that may move");
   return Status::Ok();
 }
 
@@ -48,7 +59,7 @@ Status ArapSolver<Scalar, Dim>::change_handles(const std::vector<int>& handles, 
   Model& m = *model_;
   const ArapOptions& o = new_options ? *new_options : m.opts;
   std::vector<int> handle_of;
-  const Status hs = index_handles(handles, m.n_input, handle_of);
+  const Status hs = index_handles(handles, m.n_input, o.roi, handle_of);
   if (!hs.ok()) return hs;
   std::vector<int> anchors = m.comp_anchors, deleted, added;
   bool rebuild = false;

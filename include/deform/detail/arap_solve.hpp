@@ -49,8 +49,11 @@ Status ArapSolver<Scalar, Dim>::run(const detail::DenseReader& P, const detail::
   // origin.
   double origin[Dim] = {};
   int n_fixed = 0;
+  // U's handle rows are read only by FromGuess; otherwise they may hold anything.
+  const bool guess_reads_handles = m.opts.initial_rotations == ArapInitialRotations::FromGuess;
+  auto read_row = [&](int i) { return guess_reads_handles || m.handle_of[m.act2glob[i]] < 0; };
   for (int i = 0; i < n; ++i)
-    for (int d = 0; d < Dim; ++d)
+    for (int d = 0; d < Dim && read_row(i); ++d)
       if (!std::isfinite(U.at(m.act2glob[i], d)))
         return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +
                                      ") is not finite");
@@ -69,7 +72,7 @@ Status ArapSolver<Scalar, Dim>::run(const detail::DenseReader& P, const detail::
   // (the ROI's boundary) stay where U has them.
   auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };
   for (int i = 0; i < n; ++i)
-    for (int d = 0; d < Dim; ++d) {
+    for (int d = 0; d < Dim && read_row(i); ++d) {
       m.x[i * Dim + d] = internal(U.at(m.act2glob[i], d), d);
       if (!std::isfinite(static_cast<double>(m.x[i * Dim + d])))  // a float Scalar's range
         return Status::invalid_input("ARAP: initial guess U(" + to_string(m.act2glob[i]) + ", " + to_string(d) +

@@ -97,6 +97,11 @@ class ImplicitContacts {
     contacts_.clear();
     factored_.clear();
   }
+  /// For a change of planes: drops the kept contacts (they name planes by index), keeps A^-1's columns.
+  void forget_contacts() {
+    contacts_.clear();
+    factored_.clear();
+  }
   /// Columns a block solve of enforce()'s solve_columns receives at most.
   int batch() const noexcept { return batch_; }
 

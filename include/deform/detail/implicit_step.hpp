@@ -198,6 +198,10 @@ Status ShapeMatchingImplicit<Scalar, Dim>::step_implicit(double dt, ShapeMatchin
   const double rho2 = opt_.chebyshev_rho * opt_.chebyshev_rho;
   double omega = 1.0;
   const double tol = opt_.tolerance * double(scale_);
+  if (contact_planes_version_ != planes_version_) {  // set_options() changed the planes
+    contacts_.forget_contacts();
+    contact_planes_version_ = planes_version_;
+  }
   // the planes in the shifted coordinates of the solve: n . (X + z) >= d
   half_spaces_.clear();
   for (size_t p = 0; p < plane_n_.size(); ++p) {

@@ -138,7 +138,7 @@ void ShapeMatchingImplicit<Scalar, Dim>::system_changed(double dt) {
   factor_dt_ = dt;
   factor_dirty_ = false;
   // its entries of A^-1 belong to the old system
-  const int direct_batch = int(std::clamp<std::size_t>(kContactColumnValues / std::size_t(std::max(n_, 1)), 1, kContactColumnsDirect));
+  const int direct_batch = int(std::clamp<std::size_t>(kContactColumnValues / std::size_t(std::max(int(n_), 1)), 1, kContactColumnsDirect));
   contacts_.reset(n_, built_ == ShapeMatchingSolver::Direct ? direct_batch : Dim);
   B_.resize(n_, Dim);
   X_.resize(n_, Dim);

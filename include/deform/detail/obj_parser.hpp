@@ -39,7 +39,9 @@ class ObjParser {
     // (memchr is far faster than the parse, so this costs nothing).
     if (const void* nul = std::memchr(p_, 0, static_cast<size_t>(end_ - p_))) {
       line_ = 1;
-      for (const char* c = p_; c < static_cast<const char*>(nul); ++c) line_ += *c == '\n';
+      // lines end as the parse below ends them: LF, CRLF, or a lone CR
+      for (const char* c = p_; c < static_cast<const char*>(nul); ++c)
+        line_ += *c == '\n' || (*c == '\r' && (c + 1 == end_ || c[1] != '\n'));
       info.lines = line_;
       return error("binary data (NUL byte); not an OBJ text file");
     }

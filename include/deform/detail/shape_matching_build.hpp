@@ -15,7 +15,8 @@ namespace deform {
 template <class Scalar, int Dim>
 Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& o, int n_clusters) const {
   auto check_k = [&](double k, const std::string& what) -> Status {
-    if (!std::isfinite(k) || k < 0) return Status::invalid_input(what + " must be finite and >= 0");
+    if (!std::isfinite(k) || k < 0 || !std::isfinite(static_cast<Scalar>(k)))
+      return Status::invalid_input(what + " must be finite in Scalar and >= 0");
     if (o.integrator == ShapeMatchingIntegrator::Explicit && k > 1)
       return Status::invalid_input(what + " is alpha for the explicit scheme and must be in [0, 1]");
     return Status::Ok();
@@ -33,16 +34,20 @@ Status ShapeMatching<Scalar, Dim>::validate_options(const ShapeMatchingOptions& 
   }
   if (!(o.beta >= 0 && o.beta <= 1)) return Status::invalid_input("beta must be in [0, 1]");
   for (double g : o.gravity)
-    if (!std::isfinite(g)) return Status::invalid_input("gravity must be finite");
+    if (!std::isfinite(g) || !std::isfinite(static_cast<Scalar>(g)))
+      return Status::invalid_input("gravity must be finite in Scalar");
   if (!(o.damping >= 0) || !std::isfinite(o.damping)) return Status::invalid_input("damping must be finite and >= 0");
   if (!(o.friction >= 0) || !std::isfinite(o.friction))
     return Status::invalid_input("friction (a Coulomb coefficient) must be finite and >= 0");
-  if (!std::isfinite(o.ground_height)) return Status::invalid_input("ground_height must be finite");
+  if (!std::isfinite(o.ground_height) || !std::isfinite(static_cast<Scalar>(o.ground_height)))
+    return Status::invalid_input("ground_height must be finite in Scalar");
   for (size_t p = 0; p < o.planes.size(); ++p) {
-    const auto& n = o.planes[p].normal;
-    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + (Dim == 3 ? n[2] * n[2] : 0.0));
-    if (!(len > 0) || !std::isfinite(len) || !std::isfinite(o.planes[p].offset))
-      return Status::invalid_input("plane " + std::to_string(p) + " has a zero or non-finite normal/offset");
+    Vec unit_n;
+    Scalar unit_d;
+    if (!unit_plane(o.planes[p].normal, o.planes[p].offset, unit_n, unit_d))
+      return Status::invalid_input("plane " + std::to_string(p) +
+                                   " has a zero or non-finite normal, or an offset that is not finite in Scalar "
+                                   "once the normal is unit");
   }
   if (o.max_iterations < 1) return Status::invalid_input("max_iterations must be >= 1");
   if (o.cg_iterations < 1) return Status::invalid_input("cg_iterations must be >= 1");
@@ -82,7 +87,7 @@ Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixXd& X0, const
     const double m = static_cast<double>(masses(i));
     const Scalar ms = static_cast<Scalar>(m);
     if (!(m > 0) || !std::isfinite(m) || !(ms > 0) || !std::isfinite(ms))  // a float Scalar's range too
-      return Status::invalid_input("mass of particle " + std::to_string(i) + " is " + std::to_string(m) +
+      return Status::invalid_input("mass of particle " + std::to_string(i) + " is " + detail::format_number(m) +
                                    " (must be positive and finite in Scalar)");
   }
   if (clusters.empty()) return Status::invalid_input("no clusters");
@@ -146,8 +151,6 @@ Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixXd& X0, const
   t.Aqq_inv_.resize(C);
   t.Aqq_.resize(C);
   t.linear_ok_.assign(static_cast<size_t>(C), 0);
-  const bool quad = options.mode == ShapeMatchingMode::Quadratic;
-  if (quad) t.qq_.resize(total), t.Aqq_quad_inv_.resize(C), t.quad_ok_.assign(static_cast<size_t>(C), 0);
   for (int c = 0; c < C; ++c) {
     // The centroid as fit_clusters() takes it: at rest both give the same
     // bits, so the goals are the rest positions wherever the body sits (an
@@ -159,38 +162,22 @@ Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixXd& X0, const
     const Vec cm = t.cluster_centroid(t.x0_, c);
     t.c0_[c] = cm;
     Mat Aqq = Mat::Zero();
-    QQMat Aqq2 = QQMat::Zero();
-    QVec qmean = QVec::Zero();
     for (int j = t.offset_[c]; j < t.offset_[c + 1]; ++j) {
       const int i = t.member_[j];
       t.q_[j] = t.x0_.row(i).transpose() - cm;
       Aqq += t.w_[i] * t.q_[j] * t.q_[j].transpose();
-      if (quad) qmean += t.w_[i] * (t.qq_[j] = detail::quadratic_lift<Scalar, Dim>(t.q_[j]));
-    }
-    // Centre the quadratic terms too, so that sum_i w_i q~_i = 0 and the
-    // goals stay force-free (momentum conserving) with t_c = xcm_c.
-    if (quad) {
-      qmean /= W;
-      for (int j = t.offset_[c]; j < t.offset_[c + 1]; ++j) {
-        t.qq_[j] -= qmean;
-        Aqq2 += t.w_[t.member_[j]] * t.qq_[j] * t.qq_[j].transpose();
-      }
     }
     t.Aqq_[c] = Aqq;
     t.linear_ok_[c] = detail::invert_moment(Aqq, t.Aqq_inv_[c]);
     if (!t.linear_ok_[c]) t.Aqq_inv_[c].setZero();
-    if (quad) {
-      t.quad_ok_[c] = detail::invert_moment(Aqq2, t.Aqq_quad_inv_[c]);
-      if (!t.quad_ok_[c]) t.Aqq_quad_inv_[c].setZero();
-    }
   }
+  if (options.mode == ShapeMatchingMode::Quadratic) t.build_quadratic_rest();
   t.R_.assign(static_cast<size_t>(C), Mat::Identity());
   t.Sp_.assign(static_cast<size_t>(C), Mat::Identity());
   t.R_saved_.resize(C);
   t.Sp_saved_.resize(C);
   t.Apq_.resize(C);
   t.G_.resize(C);
-  if (quad) t.GQ_.resize(C);
   t.cm_.resize(C);
   t.active_.resize(C);
   // islands: particles connected through shared clusters sleep together
@@ -227,6 +214,32 @@ Status ShapeMatching<Scalar, Dim>::compute_impl(const Eigen::MatrixXd& X0, const
   t.factor_dirty_ = true;
   take_state(std::move(t));
   return Status::Ok();
+}
+
+template <class Scalar, int Dim>
+void ShapeMatching<Scalar, Dim>::build_quadratic_rest() {
+  const int C = num_clusters();
+  // built aside and swapped in, so that a failed allocation leaves the model as it was
+  std::vector<QVec> qq(member_.size());
+  std::vector<QQMat> inv(static_cast<size_t>(C));
+  std::vector<char> ok(static_cast<size_t>(C), 0);
+  std::vector<QMat> goals(static_cast<size_t>(C));
+  for (int c = 0; c < C; ++c) {
+    QVec qmean = QVec::Zero();
+    for (int j = offset_[c]; j < offset_[c + 1]; ++j)
+      qmean += w_[member_[j]] * (qq[j] = detail::quadratic_lift<Scalar, Dim>(q_[j]));
+    // Centre the quadratic terms too, so that sum_i w_i q~_i = 0 and the
+    // goals stay force-free (momentum conserving) with t_c = xcm_c.
+    qmean /= W_[c];
+    QQMat Aqq2 = QQMat::Zero();
+    for (int j = offset_[c]; j < offset_[c + 1]; ++j) {
+      qq[j] -= qmean;
+      Aqq2 += w_[member_[j]] * qq[j] * qq[j].transpose();
+    }
+    ok[c] = detail::invert_moment(Aqq2, inv[c]);
+    if (!ok[c]) inv[c].setZero();
+  }
+  qq_.swap(qq), Aqq_quad_inv_.swap(inv), quad_ok_.swap(ok), GQ_.swap(goals);
 }
 
 template <class Scalar, int Dim>

@@ -19,6 +19,7 @@ Status ShapeMatching<Scalar, Dim>::set_options(const ShapeMatchingOptions& optio
     Status s = validate_options(options, num_clusters());
     if (!s.ok()) return s;
     const bool k_changed = static_cast<const ShapeMatchingSystem&>(options) != static_cast<const ShapeMatchingSystem&>(opt_);
+    if (options.mode == ShapeMatchingMode::Quadratic && qq_.size() != member_.size()) build_quadratic_rest();
     opt_ = options;
     threads_ = detail::resolve_threads(opt_.parallel, opt_.threads);
     if (n_ >= 2 * detail::kCostlyItems) detail::reserve_threads(threads_);

@@ -12,18 +12,34 @@
 namespace deform {
 
 template <class Scalar, int Dim>
+bool ShapeMatching<Scalar, Dim>::unit_plane(const std::array<double, 3>& n, double d, Vec& unit_n, Scalar& unit_d) {
+  double big = 0;
+  for (int k = 0; k < Dim; ++k) big = std::max(big, std::abs(n[k]));
+  if (!(big > 0) || !std::isfinite(big) || !std::isfinite(d)) return false;
+  double sum = 0;
+  for (int k = 0; k < Dim; ++k) sum += (n[k] / big) * (n[k] / big);
+  const double len = big * std::sqrt(sum);
+  for (int k = 0; k < Dim; ++k) unit_n(k) = static_cast<Scalar>(n[k] / len);
+  unit_d = static_cast<Scalar>(d / len);
+  return std::isfinite(len) && len > 0 && unit_n.allFinite() && std::isfinite(unit_d);
+}
+
+template <class Scalar, int Dim>
 void ShapeMatching<Scalar, Dim>::setup_planes() {
+  const std::vector<Vec> old_n = plane_n_;
+  const std::vector<Scalar> old_d = plane_d_;
   plane_n_.clear();
   plane_d_.clear();
   auto add = [&](const std::array<double, 3>& n, double d) {
-    Vec v;
-    for (int k = 0; k < Dim; ++k) v(k) = static_cast<Scalar>(n[k]);
-    const Scalar len = v.norm();
-    plane_n_.push_back(v / len);
-    plane_d_.push_back(static_cast<Scalar>(d) / len);
+    Vec un;
+    Scalar ud;
+    if (!unit_plane(n, d, un, ud)) return;  // validate_options() rejected it
+    plane_n_.push_back(un);
+    plane_d_.push_back(ud);
   };
   if (opt_.ground) add({{0.0, 1.0, 0.0}}, opt_.ground_height);
   for (const auto& p : opt_.planes) add(p.normal, p.offset);
+  if (plane_n_ != old_n || plane_d_ != old_d) ++planes_version_;
   for (int k = 0; k < Dim; ++k) gravity_(k) = static_cast<Scalar>(opt_.gravity[k]);
 }
 
@@ -59,14 +75,14 @@ int ShapeMatching<Scalar, Dim>::first_non_finite(Scalar inv_h) const {
 template <class Scalar, int Dim>
 Status ShapeMatching<Scalar, Dim>::step_impl(double dt, ShapeMatchingStepResult& r) {
   if (!initialized_) return Status::not_initialized("ShapeMatching: step before a successful compute");
-  if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("dt must be positive and finite, got " + std::to_string(dt));
+  if (!(dt > 0) || !std::isfinite(dt)) return Status::invalid_input("dt must be positive and finite, got " + detail::format_number(dt));
   // dt^2 and 1/dt^2 must stay finite and non-zero (velocities are dx/dt)
   if (!(dt * dt > 0) || !std::isfinite(1.0 / (dt * dt)))
-    return Status::invalid_input("dt is too small (dt^2 underflows), got " + std::to_string(dt));
-  if (!std::isfinite(dt * dt)) return Status::invalid_input("dt is too large (dt^2 overflows), got " + std::to_string(dt));
+    return Status::invalid_input("dt is too small (dt^2 underflows), got " + detail::format_number(dt));
+  if (!std::isfinite(dt * dt)) return Status::invalid_input("dt is too large (dt^2 overflows), got " + detail::format_number(dt));
   const Scalar h = static_cast<Scalar>(dt);  // the same checks in a float Scalar
   if (!(h * h > Scalar(0)) || !std::isfinite(Scalar(1) / (h * h)) || !std::isfinite(h * h))
-    return Status::invalid_input("dt is out of Scalar's range (dt^2 or 1/dt^2 is not finite), got " + std::to_string(dt));
+    return Status::invalid_input("dt is out of Scalar's range (dt^2 or 1/dt^2 is not finite), got " + detail::format_number(dt));
   if (opt_.integrator == ShapeMatchingIntegrator::Implicit) return step_implicit(dt, r);
   return step_explicit(dt, r);
 }

@@ -167,7 +167,8 @@ std::vector<std::array<int, 2>> non_manifold_edges(const Eigen::MatrixBase<DF>& 
 /// list of vertices in the triangles' orientation (the last vertex connects
 /// back to the first). Where a vertex has several boundary edges (two holes
 /// touching) the first unused one is followed; with inconsistently oriented
-/// faces a chain can end open. Every boundary edge lies in exactly one loop.
+/// faces a chain can end open: it then ends with its last vertex, which
+/// does not connect back. Every boundary edge lies in exactly one loop.
 /// F: #F by 3.
 template <class DF>
 std::vector<std::vector<int>> boundary_loops(const Eigen::MatrixBase<DF>& F, Eigen::Index n_vertices) {
@@ -195,6 +196,7 @@ std::vector<std::vector<int>> boundary_loops(const Eigen::MatrixBase<DF>& F, Eig
       const size_t e = next_unused[v]++;
       v = static_cast<size_t>(bnd[e][1]);
     } while (v != v0 && next_unused[v] < start[v + 1]);
+    if (v != v0) loop.push_back(static_cast<int>(v));  // an open chain keeps its end
     loops.push_back(std::move(loop));
   }
   return loops;
