@@ -32,6 +32,12 @@ if(DEFORM_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "iteration +5 +energy")
   cli_expect(cli_arap_rejects_bad_acceleration deform-arap 2 "--acceleration: unknown method 'newton'"
              ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05" --acceleration newton -o ${_work}/x.obj)
+  cli_expect(cli_arap_rejects_empty_mesh deform-arap 1 "empty.obj: no vertices"
+             ${CMAKE_CURRENT_SOURCE_DIR}/testdata/empty.obj --fix "y<0.1" -o ${_work}/x.obj)
+  # A rotation axis is normalised without overflow, whatever its length.
+  cli_expect(cli_arap_long_rotation_axis deform-arap 0 "converged"
+             ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip.obj --fix "x<0.05" --move "x>0.95" --rotate 1e200,0,0,30
+             -o ${_work}/strip_long_axis.obj)
   # Vertices that no face uses are no error; the default stopping rule ends the solve.
   cli_expect(cli_arap_unreferenced_vertices deform-arap 0 "2 vertices used by no face.*converged: the last iteration moved no vertex"
              ${CMAKE_CURRENT_SOURCE_DIR}/testdata/strip_unreferenced.obj --fix "x<0.05" --move "x>0.95" --by 0,0.3,0
@@ -99,6 +105,8 @@ if(DEFORM_BUILD_TESTS)
   drop_expect(cli_drop_rejects_missing_file 1 "cannot open '.*does_not_exist.obj'"
               ${_work}/does_not_exist.obj -o ${_work}/x)
   drop_expect(cli_drop_rejects_broken_obj 1 "broken.obj.*line 4" ${_data}/broken.obj -o ${_work}/x)
+  drop_expect(cli_drop_rejects_empty_mesh 1 "empty.obj: no vertices" ${_data}/empty.obj -o ${_work}/x)
+  drop_expect(cli_drop_rejects_huge_extent 1 "huge.obj: the bounding box is too large" ${_data}/huge.obj -o ${_work}/x)
   # Real meshes, and one with vertices that no face uses, drop with the default flags.
   drop_expect(cli_drop_unreferenced_vertices 0 "5 frames, 107 particles" ${_data}/strip_unreferenced.obj
               -o ${_work}/drop_unreferenced --frames 5)

@@ -178,6 +178,10 @@ inline bool load_mesh(const char* prog, const std::string& path, deform::ObjMesh
   }
   std::fprintf(stderr, "read %s: %lld vertices, %lld triangles (%lld polygons split) in %.3f s\n", path.c_str(),
                info.vertices, info.triangles, info.polygons_split, seconds_since(t0));
+  if (mesh.V.rows() == 0) {  // every rule and bound below needs a vertex
+    failure(prog, path + ": no vertices");
+    return false;
+  }
   const deform::mesh::MeshReport report = deform::mesh::check_mesh(mesh.V, mesh.F);
   if (!report.non_manifold.empty() || !report.degenerate.empty() || report.components > 1 ||
       !report.unreferenced.empty())

@@ -61,7 +61,10 @@ std::string parse_cli(int argc, char** argv, Cli& cli) {
       if (!args.take(v) || !cli::parse_numbers(v, 3, cli.by.data())) return "--by needs DX,DY,DZ";
     } else if (a == "--rotate") {
       if (!args.take(v) || !cli::parse_numbers(v, 4, cli.rotate.data())) return "--rotate needs AX,AY,AZ,DEG";
-      if (cli.rotate.head<3>().norm() == 0) return "--rotate: the axis is zero";
+      // scaled before normalising: a norm of (1e200, 0, 0) overflows
+      const double big = cli.rotate.head<3>().cwiseAbs().maxCoeff();
+      if (!(big > 0)) return "--rotate: the axis is zero";
+      cli.rotate.head<3>() = (cli.rotate.head<3>() / big).normalized();
     } else if (a == "--energy") {
       if (!args.take(v)) return "--energy needs a name";
       if (v == "spokes") cli.options.energy = deform::ArapEnergy::Spokes;

@@ -170,9 +170,10 @@ int main(int argc, char** argv) {
 
   // Simulation frame: unit diagonal, ground at y = 0, lowest vertex at H.
   const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
-  const double diag = (hi - lo).norm();
-  if (!(diag > 0) || !std::isfinite(diag))
-    return cli::failure(prog, cli.input + ": the vertices span no volume (bounding-box diagonal " + std::to_string(diag) + ")");
+  const double diag = (hi - lo).stableNorm();  // no overflow short of the extent's own
+  if (!std::isfinite(diag))
+    return cli::failure(prog, cli.input + ": the bounding box is too large (its diagonal overflows)");
+  if (!(diag > 0)) return cli::failure(prog, cli.input + ": the vertices span no volume (all at one point)");
   const Eigen::RowVector3d origin(lo(0), lo(1) - cli.drop_height * diag, lo(2));
   const Eigen::MatrixXd X0 = (V.rowwise() - origin) / diag;
 

@@ -24,6 +24,21 @@ TEST_CASE("lattice_points lays points out x fastest from the origin", "[clusters
   CHECK(deform::lattice_points<2>(Eigen::Vector2i(0, 5), 1.0).rows() == 0);
 }
 
+TEST_CASE("lattice_points of a count too large to hold is empty, not an exception", "[clusters]") {
+  const int huge = std::numeric_limits<int>::max();
+  CHECK(deform::lattice_points<3>(Eigen::Vector3i(huge, huge, huge), 1.0).rows() == 0);  // the count overflows
+  CHECK(deform::lattice_points<3>(Eigen::Vector3i(1 << 20, 1 << 20, 1 << 20), 1.0).rows() == 0);  // 2^60 points
+}
+
+TEST_CASE("kring_clusters with a k far past the mesh's diameter stops when the rings stop growing", "[clusters]") {
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 1, 3, 2;
+  std::vector<std::vector<int>> clusters;
+  REQUIRE(deform::kring_clusters(F, 4, std::numeric_limits<int>::max(), clusters).ok());
+  REQUIRE(clusters.size() == 4);
+  for (const auto& c : clusters) CHECK(c == std::vector<int>{0, 1, 2, 3});
+}
+
 TEST_CASE("lattice_clusters gives each occupied cell the particles of its (2w+1)^3 block", "[clusters]") {
   const auto P = deform::lattice_points<3>(Eigen::Vector3i(3, 3, 3), 1.0);
   std::vector<std::vector<int>> clusters;

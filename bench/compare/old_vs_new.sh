@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds bench/compare/old_vs_new.cpp against the headers of an older revision
 # and of this checkout with the same flags, then runs them interleaved
-# (5 rounds); compare the medians of each column.
+# (5 rounds), printing each round, then a table of the medians and of the
+# median new/old ratio of each pair of rounds (bench/compare/summarize.py).
 # Usage: bench/compare/old_vs_new.sh OLD_REV [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -16,4 +17,5 @@ g++ $flags -Iinclude bench/compare/old_vs_new.cpp -o "$work/new_bin" -lcholmod
 for _ in $(seq "$rounds"); do
   "$work/old_bin" old
   "$work/new_bin" new
-done
+done | tee "$work/rounds"
+python3 bench/compare/summarize.py <"$work/rounds"

@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -18,15 +19,27 @@
 namespace deform {
 
 /// Points of a regular lattice: counts(d) points along axis d, `spacing`
-/// apart, starting at `origin`. Returns prod(counts) by Dim, x fastest.
+/// apart, starting at `origin`. Returns prod(counts) by Dim, x fastest;
+/// 0 by Dim when a count is not positive, or when the product overflows or
+/// cannot be allocated (no exception leaves it).
 template <int Dim>
 Eigen::Matrix<double, Eigen::Dynamic, Dim> lattice_points(const Eigen::Matrix<int, Dim, 1>& counts, double spacing,
                                                           const Eigen::Matrix<double, Dim, 1>& origin =
-                                                              Eigen::Matrix<double, Dim, 1>::Zero()) {
-  Eigen::Index n = 1;
-  for (int d = 0; d < Dim; ++d) n *= std::max(counts(d), 0);
-  Eigen::Matrix<double, Eigen::Dynamic, Dim> P(n, Dim);
-  for (Eigen::Index i = 0; i < n; ++i) {
+                                                              Eigen::Matrix<double, Dim, 1>::Zero()) noexcept {
+  using Points = Eigen::Matrix<double, Eigen::Dynamic, Dim>;
+  std::int64_t n = 1;
+  for (int d = 0; d < Dim; ++d) {
+    if (counts(d) <= 0) return Points(0, Dim);
+    if (n > std::numeric_limits<std::int64_t>::max() / Dim / counts(d)) return Points(0, Dim);
+    n *= counts(d);
+  }
+  Points P;
+  try {
+    P.resize(static_cast<Eigen::Index>(n), Dim);
+  } catch (...) {  // std::bad_alloc
+    return Points(0, Dim);
+  }
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
     Eigen::Index r = i;
     for (int d = 0; d < Dim; ++d) {
       P(i, d) = origin(d) + spacing * double(r % counts(d));
@@ -146,7 +159,7 @@ Status kring_clusters(const Eigen::MatrixBase<DerivedF>& elements, int n_vertice
       std::vector<int> ring{v};
       mark[v] = v;
       size_t begin = 0;
-      for (int r = 0; r < k; ++r) {
+      for (int r = 0; r < k && begin < ring.size(); ++r) {  // stops once a ring adds nothing
         const size_t end = ring.size();
         for (size_t t = begin; t < end; ++t)
           for (int u : adj[static_cast<size_t>(ring[t])])

@@ -27,6 +27,7 @@
 #include <Eigen/LU>  // determinant() of the fit's sign fix
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstddef>
 #include <string>
 #include <type_traits>
@@ -187,7 +188,8 @@ struct RigidFit {
   Scalar residual = Scalar(0);  ///< sum_i w_i |scale R a_i + t - b_i|^2
   bool degenerate = false;    ///< rotation not unique: fewer than Dim non-collinear points
                               ///< (3D: all collinear; 2D: all coincident) in A or B, or
-                              ///< M = 0; R is still a valid rotation (a minimizer)
+                              ///< a flat optimum (M = 0, or a rank-deficient M); R is
+                              ///< still a valid rotation (a minimizer)
   int iterations = 1;         ///< closed-form solve: always 1
   Status status;              ///< InvalidInput for bad shapes/weights/non-finite data
 };
@@ -218,9 +220,10 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
                                    std::to_string(n));
     if (n == 0) return Status::invalid_input("fit_rigid: no points");
     auto weight = [&](Eigen::Index i) { return w.size() == 0 ? 1.0 : double(w(i)); };
-    double wsum = 0;
-    VecD ac = VecD::Zero(), bc = VecD::Zero();
-    double moment_a = 0, moment_b = 0;  // sum w |a|^2, uncentred: the scale of "coincident"
+    // The sums run on w / max w and on points scaled by powers of two to at
+    // most about 1, so that no finite input overflows or underflows them
+    // (exact scalings: the fit of the scaled data maps back exactly).
+    double wmax = 0, amax = 0, bmax = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const double wi = weight(i);
       if (!(wi >= 0) || !std::isfinite(wi))
@@ -228,42 +231,72 @@ RigidFit<typename DerivedA::Scalar, DerivedA::ColsAtCompileTime> fit_rigid(
       const VecD a = A.row(i).transpose().template cast<double>(), b = B.row(i).transpose().template cast<double>();
       if (!a.allFinite() || !b.allFinite())
         return Status::invalid_input("fit_rigid: point " + std::to_string(i) + " is not finite");
+      wmax = std::max(wmax, wi);
+      amax = std::max(amax, a.cwiseAbs().maxCoeff());
+      bmax = std::max(bmax, b.cwiseAbs().maxCoeff());
+    }
+    if (!(wmax > 0)) return Status::invalid_input("fit_rigid: all weights are zero");
+    const double inv_w = 1.0 / wmax;
+    const double ka = amax > 0 ? detail::pow2_inverse_scale(amax) : 1.0, kb = bmax > 0 ? detail::pow2_inverse_scale(bmax) : 1.0;
+    auto wt = [&](Eigen::Index i) { return weight(i) * inv_w; };
+    auto pa = [&](Eigen::Index i) { return VecD(ka * A.row(i).transpose().template cast<double>()); };
+    auto pb = [&](Eigen::Index i) { return VecD(kb * B.row(i).transpose().template cast<double>()); };
+    double wsum = 0;
+    VecD ac = VecD::Zero(), bc = VecD::Zero();
+    double moment_a = 0, moment_b = 0;  // sum w |a|^2, uncentred: the scale of "coincident"
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double wi = wt(i);
+      const VecD a = pa(i), b = pb(i);
       wsum += wi;
       ac += wi * a;
       bc += wi * b;
       moment_a += wi * a.squaredNorm();
       moment_b += wi * b.squaredNorm();
     }
-    if (!(wsum > 0)) return Status::invalid_input("fit_rigid: all weights are zero");
     ac /= wsum;
     bc /= wsum;
     MatD M = MatD::Zero(), CA = MatD::Zero(), CB = MatD::Zero();
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double wi = weight(i);
-      const VecD a = A.row(i).transpose().template cast<double>() - ac;
-      const VecD b = B.row(i).transpose().template cast<double>() - bc;
+      const double wi = wt(i);
+      const VecD a = pa(i) - ac, b = pb(i) - bc;
       M.noalias() += wi * b * a.transpose();
       CA.noalias() += wi * a * a.transpose();
       CB.noalias() += wi * b * b.transpose();
     }
     const MatD R = detail::closest_rotation_double<Dim>(M, options.method);
-    double s = 1;
-    if (options.with_scale) {
-      const double ta = CA.trace();
-      s = ta > 0 ? std::fmax((R.transpose() * M).trace() / ta, 0.0) : 1.0;
-    }
-    const VecD t = bc - s * R * ac;
-    // residual = sum w |s R a + t - b|^2 = s^2 tr CA - 2 s tr(R^T M) + tr CB (centered)
+    // Umeyama's scale (in the scaled units b' ~ s' R a', s = s' ka / kb) and
+    // translation, back in the caller's units
+    const double ta = CA.trace(), tr_RM = (R.transpose() * M).trace();
+    double s_fit = 1;
+    if (options.with_scale && ta > 0) s_fit = std::fmax(tr_RM / ta, 0.0) * ka / kb;
+    const VecD t = bc / kb - s_fit * R * (ac / ka);
+    // residual = sum w |s R a + t - b|^2, each term scaled by kb before squaring
     double res = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const VecD a = A.row(i).transpose().template cast<double>(), b = B.row(i).transpose().template cast<double>();
-      res += weight(i) * (s * R * a + t - b).squaredNorm();
+      res += wt(i) * (kb * (s_fit * R * a + t - b)).squaredNorm();
     }
     fit.R = R.template cast<Scalar>();
     fit.t = t.template cast<Scalar>();
-    fit.scale = Scalar(s);
-    fit.residual = Scalar(res);
-    fit.degenerate = detail::spans_too_little<Dim>(CA, moment_a) || detail::spans_too_little<Dim>(CB, moment_b);
+    fit.scale = Scalar(s_fit);
+    fit.residual = Scalar(res * wmax / kb / kb);
+    // The rotation is unique where the maximum of tr(R^T M) is strict: its
+    // second derivative about R, sigma_2 + sigma_3 (3D; with det M's sign) or
+    // sigma_1 + sigma_2 (2D), is positive. Both are read off S = R^T M, which
+    // is symmetric at the optimum, against Cauchy-Schwarz's bound on tr(R^T M).
+    const double bound = std::sqrt(std::fmax(ta, 0.0) * std::fmax(CB.trace(), 0.0));
+    const double tol = 64 * std::numeric_limits<double>::epsilon() * double(std::max<Eigen::Index>(n, 16)) * bound;
+    double curvature = tr_RM;  // 2D: sigma_1 + d sigma_2
+    if constexpr (Dim == 3) {
+      double sym[3][3];
+      const MatD S = R.transpose() * M;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) sym[i][j] = 0.5 * (S(i, j) + S(j, i));
+      detail::symmetric_eigen_jacobi<3>(sym, nullptr);
+      curvature = tr_RM - std::max({sym[0][0], sym[1][1], sym[2][2]});  // sigma_2 + d sigma_3
+    }
+    fit.degenerate = detail::spans_too_little<Dim>(CA, moment_a) || detail::spans_too_little<Dim>(CB, moment_b) ||
+                     !(curvature > tol);
     return Status::Ok();
   });
   return fit;

@@ -3,6 +3,8 @@
 // rejects bad input; float and double, 2D and 3D.
 #include "procrustes/check.hpp"
 
+#include <cmath>
+#include <limits>
 #include <random>
 
 using namespace procrustes_test;
@@ -230,4 +232,62 @@ TEST_CASE("fit_rigid: works on Eigen::Map input", "[procrustes][fit]") {
   Rz << 0, -1, 0, 1, 0, 0, 0, 0, 1;
   CHECK((fit.R - Rz).norm() < 1e-12);
   CHECK((fit.t - Eigen::Vector3d(1, 2, 3)).norm() < 1e-12);
+}
+
+namespace {
+
+// An exact motion b = s R a + t of a problem scaled by `size`, with weights
+// all equal to `weight`: the fit must recover R, s and t at any size that
+// double holds, however large or small.
+template <int Dim>
+void recovers_at_scale(double size, double weight, bool fit_scale) {
+  INFO("size " << size << ", weight " << weight << ", with_scale " << fit_scale);
+  auto p = make_problem<double, Dim>(12, 0, 1, 7);
+  const double s = fit_scale ? 3.0 : 1.0;
+  p.A *= size;
+  p.t *= size;
+  for (Eigen::Index i = 0; i < p.A.rows(); ++i) p.B.row(i) = (s * p.R * p.A.row(i).transpose() + p.t).transpose();
+  deform::RigidFitOptions o;
+  o.with_scale = fit_scale;
+  const auto fit = deform::fit_rigid(p.A, p.B, Eigen::VectorXd::Constant(12, weight), o);
+  REQUIRE(fit.status.ok());
+  CHECK_FALSE(fit.degenerate);
+  CHECK((fit.R - p.R).norm() < 1e-12);
+  CHECK(std::abs(fit.scale - s) < 1e-12 * s);
+  CHECK((fit.t - p.t).norm() < 1e-12 * p.t.norm() + 1e-12 * size);
+  const double bound = 1e-20 * weight * size * size * 12;  // rounding only
+  if (std::isfinite(bound)) CHECK(fit.residual <= bound);
+}
+
+}  // namespace
+
+TEST_CASE("fit_rigid: exact at any size and weight that double holds", "[procrustes][fit]") {
+  for (double size : {1e155, 1e-160, 1e-165, 1.0})
+    for (double weight : {1.0, 1e300, std::numeric_limits<double>::max() / 4, 1e-300})
+      for (bool fit_scale : {false, true}) {
+        recovers_at_scale<3>(size, weight, fit_scale);
+        recovers_at_scale<2>(size, weight, fit_scale);
+      }
+}
+
+TEST_CASE("fit_rigid: a flat optimum (every rotation as good) is flagged degenerate", "[procrustes][fit]") {
+  // 3D: M = sum b a^T = 0 exactly, with neither set collinear
+  Eigen::Matrix<double, 6, 3> A, B;
+  A << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
+  B << 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0;
+  const auto fit3 = deform::fit_rigid(A, B);
+  REQUIRE(fit3.status.ok());
+  CHECK(fit3.degenerate);
+  CHECK(std::abs(fit3.R.determinant() - 1) < 1e-12);
+  // 2D: M = 0, and a mirror image, whose M is not 0 but has tr(R^T M) the same for every R
+  Eigen::Matrix<double, 4, 2> a, b, mirror;
+  a << 1, 0, -1, 0, 0, 1, 0, -1;
+  b << 1, 0, 1, 0, -1, 0, -1, 0;
+  mirror << 1, 0, -1, 0, 0, -1, 0, 1;
+  CHECK(deform::fit_rigid(a, b).degenerate);
+  CHECK(deform::fit_rigid(a, mirror).degenerate);
+  // a proper planar (3D) or collinear (2D) set still fixes the rotation
+  Eigen::Matrix<double, 4, 3> plane;
+  plane << 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0;
+  CHECK_FALSE(deform::fit_rigid(plane, plane).degenerate);
 }

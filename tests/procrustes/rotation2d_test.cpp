@@ -70,3 +70,21 @@ TEMPLATE_TEST_CASE("closest rotation 2D: NaN/Inf gives identity", "[procrustes][
     CHECK(out == Mat::Zero());
   }
 }
+
+TEST_CASE("closest rotation 2D: entries near DBL_MAX", "[procrustes][2d]") {
+  const double big = 0.95 * std::numeric_limits<double>::max();
+  Eigen::Matrix2d minus_i = -big * Eigen::Matrix2d::Identity(), turn;
+  turn << 1, -1, 1, 1;  // 45 degrees, scaled
+  turn *= 0.6 * std::numeric_limits<double>::max();
+  for (const Eigen::Matrix2d& M : {minus_i, turn}) {
+    const Eigen::Matrix2d ref = deform::closest_rotation<double, 2>(M, RotationMethod::JacobiSvd);
+    for (RotationMethod method : {RotationMethod::Fast, RotationMethod::HornJacobi}) {
+      INFO(deform::to_string(method));
+      CHECK((deform::closest_rotation<double, 2>(M, method) - ref).norm() < 1e-14);
+    }
+    Eigen::Matrix2d R;
+    deform::closest_rotations<double, 2>(&M, &R, 1);
+    CHECK((R - ref).norm() < 1e-14);
+    CHECK((deform::closest_rotation_warm<double, 2>(M, Eigen::Matrix2d::Identity()) - ref).norm() < 1e-14);
+  }
+}

@@ -68,6 +68,10 @@ Status ArapSolver<Scalar, Dim>::run(const detail::DenseReader& P, const detail::
       for (int d = 0; d < Dim; ++d) origin[d] += U.at(m.act2glob[i], d);
     }
   for (int d = 0; d < Dim && n_fixed > 0; ++d) origin[d] /= n_fixed;
+  for (int d = 0; d < Dim; ++d)
+    if (!std::isfinite(origin[d]))
+      return Status::invalid_input("ARAP: handle_positions are too large: the centroid of the fixed rows "
+                                   "(handle targets, the ROI's boundary) overflows");
   // Initial guess from U; handles at their targets. The other fixed rows
   // (the ROI's boundary) stay where U has them.
   auto internal = [&](double u, int d) { return static_cast<Scalar>(u - origin[d]); };

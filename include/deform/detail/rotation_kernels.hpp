@@ -311,17 +311,17 @@ inline Eigen::Matrix<Scalar, 3, 3> rotation_warm_or_cold3(const Eigen::Matrix<Sc
 }
 
 /// 2D closed form: tr(R^T M) = c (m00 + m11) + s (m10 - m01) for R = [c -s; s c],
-/// so (c, s) is the unit vector along (x, y) = (m00 + m11, m10 - m01), scaled
-/// by a power of two first. Identity when (x, y) = 0 (every rotation optimal)
-/// or not finite (any NaN/Inf in M reaches x or y).
+/// so (c, s) is the unit vector along (x, y) = (m00 + m11, m10 - m01), with M
+/// scaled by a power of two first (the sums overflow near DBL_MAX). Identity
+/// when (x, y) = 0 (every rotation optimal) or M is not finite.
 inline Mat2d rotation_closed2(const Mat2d& M) {
-  double x = M(0, 0) + M(1, 1), y = M(1, 0) - M(0, 1);
-  const double mx = vmax(vabs(x), vabs(y));
-  if (x * 0.0 + y * 0.0 != 0.0 || !(mx > 0)) return Mat2d::Identity();
-  const double sc = pow2_inverse_scale(mx);
-  x *= sc;
-  y *= sc;
-  const double inv = 1.0 / std::sqrt(x * x + y * y);
+  if (!M.allFinite()) return Mat2d::Identity();
+  Mat2d Ms = M;
+  if (!scale_pow2<2>(Ms)) return Mat2d::Identity();
+  const double x = Ms(0, 0) + Ms(1, 1), y = Ms(1, 0) - Ms(0, 1);
+  const double len2 = x * x + y * y;
+  if (!(len2 > 0)) return Mat2d::Identity();  // every rotation is optimal
+  const double inv = 1.0 / std::sqrt(len2);
   const double c = x * inv, s = y * inv;
   Mat2d R;
   R << c, -s, s, c;
