@@ -32,7 +32,6 @@ class ResetOnMove {
     return *this;
   }
   operator const T&() const noexcept { return value_; }
-  const T& get() const noexcept { return value_; }
 
  private:
   T value_;
