@@ -1,6 +1,6 @@
 #include <catch2/catch.hpp>
 
-#include <deform/detail/guard.hpp>
+#include <deform/detail/common/guard.hpp>
 #include <deform/status.hpp>
 
 #include <stdexcept>

@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "deform/arap_options.hpp"
-#include "deform/detail/dense_view.hpp"
-#include "deform/detail/guard.hpp"
+#include "deform/detail/arap/dense_view.hpp"
+#include "deform/detail/common/guard.hpp"
 #include "deform/status.hpp"
 
 namespace deform {
@@ -216,7 +216,7 @@ class ArapSolver {
   /// the options' accelerator.
   Status iterate(bool guess_start, ArapResult& res);
   /// The loop: global step, the accelerator's step or the plain one, the
-  /// history and the stop rules (detail/arap_accelerator.hpp).
+  /// history and the stop rules (detail/arap/accelerator.hpp).
   template <class Accelerator>
   Status iterate_with(Accelerator& acc, bool guess_start, ArapResult& res);
   /// One accelerated iteration after the global step from x (energy E): the
@@ -229,7 +229,7 @@ class ArapSolver {
   /// Largest |g_i - x_i| over the free vertices (g: the global step's solution from x).
   double plain_step_length() const;
 
-  /// Rigid motions of the follower components (detail/arap_followers.hpp),
+  /// Rigid motions of the follower components (detail/arap/followers.hpp),
   /// fitted to U's solved rows.
   void move_followers(const detail::DenseWriter& U);
   /// energy(): U (#V by Dim) less its first active row, with fresh rotations.
@@ -248,15 +248,15 @@ class ArapSolver {
 // it parses none of them.
 #include "deform/procrustes.hpp"
 #include "deform/mesh/checks.hpp"
-#include "deform/detail/arap_model.hpp"
-#include "deform/detail/cotangent.hpp"
-#include "deform/detail/parallel.hpp"
+#include "deform/detail/arap/model.hpp"
+#include "deform/detail/sparse/cotangent.hpp"
+#include "deform/detail/common/parallel.hpp"
 #define DEFORM_ARAP_HPP_DECLARED
-#include "deform/detail/arap_build.hpp"       // compute(): weights, components, ROI, assembly, factor
-#include "deform/detail/arap_handles.hpp"     // update_handles(): factor row updates
-#include "deform/detail/arap_local_step.hpp"  // rotations and right-hand side
-#include "deform/detail/arap_solve.hpp"       // solve(): the iteration, acceleration, stop rules
-#include "deform/detail/arap_queries.hpp"     // energy(), diagnostics(), rcond()
+#include "deform/detail/arap/build.hpp"       // compute(): weights, components, ROI, assembly, factor
+#include "deform/detail/arap/handles.hpp"     // update_handles(): factor row updates
+#include "deform/detail/arap/local_step.hpp"  // rotations and right-hand side
+#include "deform/detail/arap/solve.hpp"       // solve(): the iteration, acceleration, stop rules
+#include "deform/detail/arap/queries.hpp"     // energy(), diagnostics(), rcond()
 #else
 namespace deform {
 extern template class ArapSolver<float, 2>;

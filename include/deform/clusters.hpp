@@ -13,7 +13,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "deform/detail/guard.hpp"
+#include "deform/detail/common/guard.hpp"
 #include "deform/status.hpp"
 
 namespace deform {

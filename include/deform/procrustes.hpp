@@ -32,11 +32,11 @@
 #include <string>
 #include <type_traits>
 
-#include "deform/detail/guard.hpp"
-#include "deform/detail/parallel.hpp"
-#include "deform/detail/rotation_kernels.hpp"
-#include "deform/detail/rotation_simd.hpp"
-#include "deform/detail/symmetric_eigen.hpp"
+#include "deform/detail/common/guard.hpp"
+#include "deform/detail/common/parallel.hpp"
+#include "deform/detail/rotation/kernels.hpp"
+#include "deform/detail/rotation/simd.hpp"
+#include "deform/detail/numerics/symmetric_eigen.hpp"
 #include "deform/procrustes_options.hpp"
 #include "deform/status.hpp"
 

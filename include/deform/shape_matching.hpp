@@ -21,14 +21,14 @@
 #include <vector>
 
 #include "deform/clusters.hpp"
-#include "deform/detail/compiler.hpp"
-#include "deform/detail/format.hpp"
-#include "deform/detail/guard.hpp"
-#include "deform/detail/parallel.hpp"
-#include "deform/detail/reset_on_move.hpp"
-#include "deform/detail/shape_matching_kernels.hpp"
-#include "deform/detail/shape_matching_lattice.hpp"
-#include "deform/detail/union_find.hpp"
+#include "deform/detail/common/compiler.hpp"
+#include "deform/detail/common/format.hpp"
+#include "deform/detail/common/guard.hpp"
+#include "deform/detail/common/parallel.hpp"
+#include "deform/detail/common/reset_on_move.hpp"
+#include "deform/detail/shape_matching/kernels.hpp"
+#include "deform/detail/shape_matching/lattice.hpp"
+#include "deform/detail/numerics/union_find.hpp"
 #include "deform/procrustes.hpp"
 #include "deform/shape_matching_options.hpp"
 #include "deform/status.hpp"
@@ -371,10 +371,10 @@ class ShapeMatching {
 
 #define DEFORM_SHAPE_MATCHING_HPP_DECLARED
 // The stages (each defines ShapeMatching members):
-#include "deform/detail/shape_matching_build.hpp"  // compute(): options, particles, clusters, rest shapes
-#include "deform/detail/shape_matching_fit.hpp"    // per-cluster fits and goals
-#include "deform/detail/shape_matching_step.hpp"   // step(): the explicit integrator
-#include "deform/detail/shape_matching_state.hpp"  // set_options(), set_positions(), pin(), elastic_energy()
+#include "deform/detail/shape_matching/build.hpp"  // compute(): options, particles, clusters, rest shapes
+#include "deform/detail/shape_matching/fit.hpp"    // per-cluster fits and goals
+#include "deform/detail/shape_matching/step.hpp"   // step(): the explicit integrator
+#include "deform/detail/shape_matching/state.hpp"  // set_options(), set_positions(), pin(), elastic_energy()
 
 #ifdef DEFORM_EXTERN_TEMPLATES
 // deform::compiled holds these instantiations (src/shape_matching_*.cpp): a

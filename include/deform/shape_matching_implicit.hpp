@@ -1,8 +1,8 @@
 // The implicit shape-matching integrator: Projective Dynamics with
 // shape-matching constraints (Bouaziz et al. 2014), optionally Chebyshev-
 // (Wang 2015) or Anderson-accelerated (Peng et al. 2018). The stages live in
-// detail/implicit_system.hpp (the system and its solver) and
-// detail/implicit_step.hpp (the iteration). It factors with CHOLMOD, so
+// detail/shape_matching_implicit/system.hpp (the system and its solver) and
+// detail/shape_matching_implicit/step.hpp (the iteration). It factors with CHOLMOD, so
 // a program that uses it links deform::cholmod; ShapeMatching itself (the
 // explicit integrator, deform/shape_matching.hpp) never sees CHOLMOD.
 #pragma once
@@ -14,13 +14,13 @@
 #include <string>
 #include <vector>
 
-#include "deform/detail/anderson.hpp"
-#include "deform/detail/cholmod.hpp"
-#include "deform/detail/conjugate_gradient.hpp"
-#include "deform/detail/guard.hpp"
-#include "deform/detail/implicit_contact.hpp"
-#include "deform/detail/implicit_matrix_free.hpp"
-#include "deform/detail/parallel.hpp"
+#include "deform/detail/numerics/anderson.hpp"
+#include "deform/detail/sparse/cholmod.hpp"
+#include "deform/detail/numerics/conjugate_gradient.hpp"
+#include "deform/detail/common/guard.hpp"
+#include "deform/detail/shape_matching_implicit/contact.hpp"
+#include "deform/detail/shape_matching_implicit/matrix_free.hpp"
+#include "deform/detail/common/parallel.hpp"
 #include "deform/shape_matching.hpp"
 #include "deform/status.hpp"
 
@@ -140,12 +140,12 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
 
   bool implicit_available() const noexcept override { return true; }
 
-  // the system (detail/implicit_system.hpp)
+  // the system (detail/shape_matching_implicit/system.hpp)
   void assemble_stiffness();
   Status ensure_factor(double dt);
   Status ensure_matrix_free(double dt);
   void system_changed(double dt);
-  // the step (detail/implicit_step.hpp)
+  // the step (detail/shape_matching_implicit/step.hpp)
   Status step_implicit(double dt, ShapeMatchingStepResult& r) override;
   void local_step(double dt, const Shift& z);
   void translate_to_momentum();
@@ -196,8 +196,8 @@ class ShapeMatchingImplicit : public ShapeMatching<Scalar, Dim> {
 }  // namespace deform
 
 #define DEFORM_SHAPE_MATCHING_IMPLICIT_HPP_DECLARED
-#include "deform/detail/implicit_system.hpp"  // the matrix or operator, the factor, the CG workspace
-#include "deform/detail/implicit_step.hpp"    // step_implicit(): local/global iterations, contact, acceleration
+#include "deform/detail/shape_matching_implicit/system.hpp"  // the matrix or operator, the factor, the CG workspace
+#include "deform/detail/shape_matching_implicit/step.hpp"    // step_implicit(): local/global iterations, contact, acceleration
 
 #ifdef DEFORM_EXTERN_TEMPLATES
 // deform::compiled holds these instantiations (src/shape_matching_implicit_*.cpp).

@@ -40,9 +40,9 @@
 #include <system_error>
 #include <vector>
 
-#include "deform/detail/guard.hpp"
-#include "deform/detail/obj_parser.hpp"
-#include "deform/detail/obj_writer.hpp"
+#include "deform/detail/common/guard.hpp"
+#include "deform/detail/io/obj_parser.hpp"
+#include "deform/detail/io/obj_writer.hpp"
 #include "deform/status.hpp"
 
 namespace deform {

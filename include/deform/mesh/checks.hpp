@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "deform/detail/guard.hpp"
-#include "deform/detail/union_find.hpp"
-#include "deform/detail/unit_scale.hpp"
+#include "deform/detail/common/guard.hpp"
+#include "deform/detail/numerics/union_find.hpp"
+#include "deform/detail/numerics/unit_scale.hpp"
 #include "deform/status.hpp"
 
 namespace deform::mesh {
@@ -122,7 +122,7 @@ std::vector<int> unreferenced_vertices(const Eigen::MatrixBase<DF>& F, Eigen::In
 /// or twice the area <= relative_tolerance * (longest edge)^2 (collinear
 /// corners; the default catches exact and rounding-level collinearity). The
 /// test is scale-free: each triangle is scaled to unit size first
-/// (detail/unit_scale.hpp), so huge and tiny triangles are judged by shape.
+/// (detail/numerics/unit_scale.hpp), so huge and tiny triangles are judged by shape.
 /// V: #V by 3 or #V by 2 (a planar mesh), F: #F by 3.
 template <class DV, class DF>
 std::vector<int> degenerate_faces(const Eigen::MatrixBase<DV>& V, const Eigen::MatrixBase<DF>& F,
