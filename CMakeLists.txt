@@ -126,9 +126,11 @@ if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
   if(DEFORM_NATIVE)
     target_compile_options(deform_dev INTERFACE -march=native)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-      # GCC 12 false positive inside its own AVX-512 intrinsics
-      # (_mm256_undefined_pd in avx512fintrin.h) when Eigen vectorizes.
-      target_compile_options(deform_dev INTERFACE -Wno-maybe-uninitialized)
+      # GCC 12 false positives inside its own AVX-512 intrinsics
+      # (_mm256_undefined_pd, and the __Y of _mm512_rsqrt14_pd in
+      # avx512fintrin.h) when Eigen vectorizes. The sanitized build, without
+      # -march, keeps both warnings on for every line of ours.
+      target_compile_options(deform_dev INTERFACE -Wno-maybe-uninitialized -Wno-uninitialized)
     endif()
   endif()
   # The tests, benches and tools link the instantiations built with deform_dev's

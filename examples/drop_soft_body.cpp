@@ -1,6 +1,7 @@
 // Drops a soft box (shape matching on the vertices of a tet box, k-ring
 // clusters) onto the ground and writes the surface as an OBJ sequence.
 //   drop_soft_body [OUT_DIR=out/drop] [--implicit]
+#include <Eigen/Geometry>  // cross()
 #include <algorithm>
 #include <array>
 #include <cstdio>

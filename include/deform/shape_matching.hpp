@@ -29,7 +29,9 @@
 #include "deform/detail/shape_matching/kernels.hpp"
 #include "deform/detail/shape_matching/lattice.hpp"
 #include "deform/detail/numerics/union_find.hpp"
-#include "deform/procrustes.hpp"
+#ifndef DEFORM_EXTERN_TEMPLATES
+#include "deform/procrustes.hpp"  // the stages' cluster fits
+#endif
 #include "deform/shape_matching_options.hpp"
 #include "deform/status.hpp"
 
@@ -370,11 +372,16 @@ class ShapeMatching {
 }  // namespace deform
 
 #define DEFORM_SHAPE_MATCHING_HPP_DECLARED
-// The stages (each defines ShapeMatching members):
+// The stages (each defines ShapeMatching members). A translation unit that
+// links deform::compiled (DEFORM_EXTERN_TEMPLATES) instantiates none of them
+// and parses only the member template's file.
+#ifndef DEFORM_EXTERN_TEMPLATES
 #include "deform/detail/shape_matching/build.hpp"  // compute(): options, particles, clusters, rest shapes
 #include "deform/detail/shape_matching/fit.hpp"    // per-cluster fits and goals
 #include "deform/detail/shape_matching/step.hpp"   // step(): the explicit integrator
-#include "deform/detail/shape_matching/state.hpp"  // set_options(), set_positions(), pin(), elastic_energy()
+#include "deform/detail/shape_matching/state.hpp"  // set_options(), pin(), elastic_energy()
+#endif
+#include "deform/detail/shape_matching/set_state.hpp"  // set_positions(), set_velocities()
 
 #ifdef DEFORM_EXTERN_TEMPLATES
 // deform::compiled holds these instantiations (src/shape_matching_*.cpp): a

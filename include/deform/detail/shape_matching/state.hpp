@@ -44,26 +44,6 @@ Status ShapeMatching<Scalar, Dim>::pin(int i, const Vec& target) noexcept {
 }
 
 template <class Scalar, int Dim>
-template <class Derived>
-Status ShapeMatching<Scalar, Dim>::set_state(const Eigen::MatrixBase<Derived>& P, PointMatrix& dst, const char* what) noexcept {
-  return detail::guarded([&] {
-    if (!initialized_) return Status::not_initialized(std::string("set_") + what + " before compute");
-    if (P.rows() != n_ || P.cols() != Dim)
-      return Status::invalid_input(std::string(what) + " must be " + std::to_string(n_) + " by " +
-                                   std::to_string(Dim));
-    for (int i = 0; i < n_; ++i)
-      if (!P.row(i).allFinite() || !P.row(i).template cast<Scalar>().allFinite())
-        return Status::invalid_input(std::string(what) + " of particle " + std::to_string(i) +
-                                     " is not finite in Scalar");
-    dst = P.template cast<Scalar>();
-    for (int i = 0; i < n_; ++i)
-      if (pinned_[i]) x_.row(i) = pin_target_[i].transpose(), v_.row(i).setZero();
-    wake_all();
-    return Status::Ok();
-  });
-}
-
-template <class Scalar, int Dim>
 double ShapeMatching<Scalar, Dim>::elastic_energy(double k) const noexcept {
   double e = 0;
   for (int c = 0; c < num_clusters(); ++c) {
