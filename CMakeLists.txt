@@ -25,7 +25,9 @@ target_compile_features(deform INTERFACE cxx_std_17)
 target_include_directories(deform INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(deform INTERFACE Eigen3::Eigen)
+# The worker pool is std::thread; BLAS's thread controls are found with dlsym.
+find_package(Threads REQUIRED)
+target_link_libraries(deform INTERFACE Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
 
 # CHOLMOD is optional for the core (OBJ, meshes, Procrustes); ARAP and the
 # implicit shape matching need it: link deform::cholmod to get it.
@@ -58,16 +60,10 @@ function(deform_add_compiled name)
 endfunction()
 
 option(DEFORM_BUILD_COMPILED "Build and install deform::compiled (instantiated class templates)" ON)
-set(DEFORM_COMPILED_OPENMP OFF)
 if(DEFORM_BUILD_COMPILED)
-  find_package(OpenMP)
   set(_deps deform)
   if(CHOLMOD_FOUND)
     set(_deps deform_cholmod)
-  endif()
-  if(OpenMP_CXX_FOUND)
-    list(APPEND _deps OpenMP::OpenMP_CXX)
-    set(DEFORM_COMPILED_OPENMP ON)
   endif()
   deform_add_compiled(deform_compiled ${_deps})
   add_library(deform::compiled ALIAS deform_compiled)
@@ -104,17 +100,13 @@ install(FILES
 
 # --- project-internal build settings (never exported) ----------------------------
 if(DEFORM_BUILD_TESTS OR DEFORM_BUILD_BENCH OR DEFORM_BUILD_EXAMPLES)
-  find_package(OpenMP)
-  # deform_dev_base: warnings, CHOLMOD, OpenMP, sanitizers; deform_dev adds
+  # deform_dev_base: warnings, CHOLMOD, sanitizers; deform_dev adds
   # -march=native (a bench that measures another ISA links the base only).
   add_library(deform_dev_base INTERFACE)
   target_link_libraries(deform_dev_base INTERFACE deform)
   target_compile_options(deform_dev_base INTERFACE -Wall -Wextra -Wpedantic)
   if(CHOLMOD_FOUND)
     target_link_libraries(deform_dev_base INTERFACE deform_cholmod)
-  endif()
-  if(OpenMP_CXX_FOUND)
-    target_link_libraries(deform_dev_base INTERFACE OpenMP::OpenMP_CXX)
   endif()
   if(DEFORM_SANITIZE)
     target_compile_options(deform_dev_base INTERFACE -fsanitize=address,undefined

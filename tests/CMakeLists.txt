@@ -40,6 +40,20 @@ if(CHOLMOD_FOUND)
   add_test(NAME link_explicit_shape_matching COMMAND link_explicit_shape_matching)
 endif()
 
+# Two translation units built with different flags (-fopenmp -mavx2 -mfma and
+# none) agree on the thread count, BlasThreads and the lane sums.
+find_package(OpenMP)
+if(OpenMP_CXX_FOUND AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_executable(link_flags_agree link/flags_main.cpp link/flags_probe.cpp link/flags_probe_with_flags.cpp)
+  set_source_files_properties(link/flags_probe.cpp PROPERTIES COMPILE_DEFINITIONS DEFORM_PROBE=probe_without_flags)
+  set_source_files_properties(link/flags_probe_with_flags.cpp PROPERTIES
+    COMPILE_DEFINITIONS DEFORM_PROBE=probe_with_flags COMPILE_OPTIONS "${OpenMP_CXX_FLAGS};-mavx2;-mfma")
+  target_link_libraries(link_flags_agree PRIVATE deform)
+  target_link_options(link_flags_agree PRIVATE ${OpenMP_CXX_FLAGS})  # libgomp only: one TU compiles with it
+  target_compile_options(link_flags_agree PRIVATE -Wall -Wextra)
+  add_test(NAME link_flags_agree COMMAND link_flags_agree)
+endif()
+
 # find_package(deform) from an installed tree, used by a tiny consumer project.
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}

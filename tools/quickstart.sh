@@ -8,7 +8,8 @@ cd "$(dirname "$0")/.."
 bash tools/install_deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 demos=(align_point_clouds bend_bar drop_soft_body)
-cmake --build build --parallel "$(nproc)" --target "${demos[@]}" deform-arap deform-drop
+# deform_compiled too: `cmake --install build` installs it, so it must be built.
+cmake --build build --parallel "$(nproc)" --target "${demos[@]}" deform-arap deform-drop deform_compiled
 echo
 echo "== fit_rigid: aligning two point clouds"
 ./build/examples/align_point_clouds

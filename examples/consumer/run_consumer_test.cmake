@@ -1,5 +1,6 @@
 # Installs deform into a scratch prefix, then configures, builds and runs a
-# consumer project that finds it with find_package(deform CONFIG REQUIRED).
+# consumer project that finds it with find_package(deform CONFIG REQUIRED),
+# built as a user builds it: Release, no flags of its own.
 file(REMOVE_RECURSE "${WORK_DIR}")
 set(prefix "${WORK_DIR}/prefix")
 execute_process(COMMAND ${CMAKE_COMMAND} --install "${DEFORM_BINARY_DIR}" --prefix "${prefix}"
@@ -8,7 +9,7 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "install failed: ${rc}")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S "${CONSUMER_SOURCE_DIR}" -B "${WORK_DIR}/build"
-  -G "${GENERATOR}" "-DCMAKE_PREFIX_PATH=${prefix}" RESULT_VARIABLE rc)
+  -G "${GENERATOR}" "-DCMAKE_PREFIX_PATH=${prefix}" -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "configuring the consumer failed: ${rc}")
 endif()

@@ -143,8 +143,9 @@ struct ArapOptions : ArapSetup {
   /// The threads are the library's worker pool, which a busy core delays
   /// by at most a part of a job (docs/performance.md). false: one thread.
   bool parallel = true;
-  /// Threads when parallel; 0 (default): OpenMP's default (OMP_NUM_THREADS,
-  /// else the cores), 1 without OpenMP; at most 64.
+  /// Threads when parallel; 0 (default): DEFORM_NUM_THREADS, else
+  /// OMP_NUM_THREADS, else the CPUs this process may run on (affinity mask
+  /// and cgroup quota), with or without OpenMP; at most 64.
   int threads = 0;
   /// Closest-rotation method of the local step; default Fast.
   RotationMethod rotation_method = RotationMethod::Fast;

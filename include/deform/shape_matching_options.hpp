@@ -139,8 +139,9 @@ struct ShapeMatchingOptions : ShapeMatchingSystem {
   /// Use threads; default true (as ArapOptions::parallel). Loops split only
   /// where each part gets enough work to pay for the hand-out. false: one thread.
   bool parallel = true;
-  /// Threads when parallel; 0 (default): OpenMP's default (OMP_NUM_THREADS,
-  /// else the cores), 1 without OpenMP.
+  /// Threads when parallel; 0 (default): DEFORM_NUM_THREADS, else
+  /// OMP_NUM_THREADS, else the CPUs this process may run on (affinity mask
+  /// and cgroup quota), with or without OpenMP.
   int threads = 0;
 };
 

@@ -7,7 +7,7 @@
 namespace {
 
 /// Builds `one` with parallel = false and `two` with two threads from the
-/// same options; two's factor is split (with OpenMP), one's is not.
+/// same options; two's factor is split, one's is not.
 template <class Scalar, class DV>
 void compute_on_one_and_two_threads(const DV& V, const Eigen::MatrixXi& F, const std::vector<int>& h,
                                     deform::ArapOptions o, deform::ArapSolver<Scalar, 3>& one,
@@ -18,9 +18,7 @@ void compute_on_one_and_two_threads(const DV& V, const Eigen::MatrixXi& F, const
   o.threads = 2;
   REQUIRE(two.compute(V, F, h, o).info().ok());
   CHECK_FALSE(one.diagnostics().split_factor);
-#ifdef _OPENMP
   CHECK(two.diagnostics().split_factor);
-#endif
 }
 
 template <class Scalar>

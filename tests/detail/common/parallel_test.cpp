@@ -13,13 +13,9 @@
 TEST_CASE("parallel = false is one thread whatever threads says, else threads with 0 the default", "[parallel]") {
   CHECK(deform::detail::resolve_threads(false, 0) == 1);
   CHECK(deform::detail::resolve_threads(false, 8) == 1);
-#ifdef _OPENMP
   CHECK(deform::detail::resolve_threads(true, 3) == 3);
-  CHECK(deform::detail::resolve_threads(true, 0) == deform::detail::resolve_threads(0));
+  CHECK(deform::detail::resolve_threads(true, 0) == deform::detail::default_thread_count());
   CHECK(deform::detail::resolve_threads(true, 0) >= 1);
-#else
-  CHECK(deform::detail::resolve_threads(true, 3) == 1);
-#endif
 }
 
 TEST_CASE("ordered_sum gives the same bits for every thread count and the sum to rounding", "[parallel]") {

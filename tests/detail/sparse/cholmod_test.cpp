@@ -2,6 +2,8 @@
 
 #include <deform/detail/sparse/cholmod.hpp>
 
+#include <future>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -159,19 +161,52 @@ TEST_CASE("CHOLMOD orderings all solve, and the choice reaches the analysis") {
 }
 
 TEST_CASE("CHOLMOD calls keep OpenBLAS's own pool on one thread and restore its count after") {
-  if (!openblas_get_parallel || openblas_get_parallel() != 1) {
+  const deform::detail::BlasControls& blas = deform::detail::BlasControls::get();
+  if (!blas.get_parallel || blas.get_parallel() != 1) {
     WARN("skipped: the BLAS loaded is not OpenBLAS's pthreads build");
     return;
   }
-  const int before = openblas_get_num_threads();
+  const int before = blas.get_num_threads();
+  blas.set_num_threads(2);  // the caller's own setting, whatever the machine's cores
   {
     const deform::detail::BlasThreads scope;
-    CHECK(openblas_get_num_threads() == 1);
+    CHECK(blas.get_num_threads() == 1);
   }
-  CHECK(openblas_get_num_threads() == before);
+  CHECK(blas.get_num_threads() == 2);
   deform::detail::CholmodLLT llt;
   const auto A = laplacian_1d(50);
   REQUIRE(llt.analyze(A).ok());
   REQUIRE(llt.factorize(A).ok());
-  CHECK(openblas_get_num_threads() == before);
+  CHECK(blas.get_num_threads() == 2);
+  blas.set_num_threads(before);
+}
+
+TEST_CASE("BlasThreads held by two threads at once: one thread while either holds it, the count back after both") {
+  const deform::detail::BlasControls& blas = deform::detail::BlasControls::get();
+  if (!blas.get_parallel || blas.get_parallel() != 1) {
+    WARN("skipped: the BLAS loaded is not OpenBLAS's pthreads build");
+    return;
+  }
+  const int before = blas.get_num_threads();
+  blas.set_num_threads(2);
+  std::promise<void> held, release;
+  std::shared_future<void> released = release.get_future().share();
+  int seen_inside = 0;
+  std::thread other([&] {
+    const deform::detail::BlasThreads scope;
+    held.set_value();
+    released.wait();
+    seen_inside = blas.get_num_threads();
+  });
+  held.get_future().wait();
+  {
+    const deform::detail::BlasThreads scope;  // the second holder: the count is already 1
+    CHECK(blas.get_num_threads() == 1);
+    release.set_value();
+    other.join();  // the first holder has ended; this one still holds
+    CHECK(seen_inside == 1);
+    CHECK(blas.get_num_threads() == 1);
+  }
+  CHECK(blas.get_num_threads() == 2);
+  blas.set_num_threads(before);
 }

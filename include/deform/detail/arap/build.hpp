@@ -25,7 +25,7 @@ Status ArapSolver<Scalar, Dim>::validate(const ArapOptions& o) {
   if (o.lbfgs_memory < 1 || o.lbfgs_memory > detail::Lbfgs<Scalar>::kMaxMemory)
     return Status::invalid_input("ARAP: lbfgs_memory must be in 1.." + to_string(detail::Lbfgs<Scalar>::kMaxMemory) + ", got " +
                                  to_string(o.lbfgs_memory));
-  if (o.threads < 0) return Status::invalid_input("ARAP: threads must be >= 0 (0: OpenMP's default), got " + to_string(o.threads));
+  if (o.threads < 0) return Status::invalid_input("ARAP: threads must be >= 0 (0: the default count), got " + to_string(o.threads));
   if (!(o.degenerate_tolerance >= 0) || !std::isfinite(o.degenerate_tolerance))
     return Status::invalid_input("ARAP: degenerate_tolerance must be finite and >= 0");
   // enumerators cast from outside their range (a file, a binding)

@@ -26,6 +26,7 @@
 
 #include "deform/detail/arap/accelerator.hpp"
 #include "deform/detail/common/parallel.hpp"
+#include "deform/detail/numerics/lane_sums.hpp"
 
 namespace deform::detail {
 
@@ -40,7 +41,7 @@ class Lbfgs {
   using Stored = float;
 
   /// N unknowns, `memory` pairs kept (clamped to 1..kMaxMemory), `threads`
-  /// OpenMP threads for the passes (two at most, from kParallelFrom unknowns).
+  /// threads for the passes (two at most, from kParallelFrom unknowns).
   void init(Eigen::Index N, int memory, int threads) {
     m_ = std::clamp(memory, 1, kMaxMemory);
     N_ = N;
@@ -133,9 +134,8 @@ class Lbfgs {
           const double* fp = f_prev + b0;
           Stored* Sn = S + slot * N_ + b0;
           Stored* Zn = Z + slot * N_ + b0;
-          double ss = 0, yy = 0, sy = 0, zy = 0;
-#pragma omp simd reduction(+ : ss, yy, sy, zy)
-          for (int i = 0; i < nb; ++i) {
+          double ss[kSumLanes] = {}, yy[kSumLanes] = {}, sy[kSumLanes] = {}, zy[kSumLanes] = {};
+          for_each_lane(nb, [&](int i, int l) {
             const double xi = static_cast<double>(xb[i]);
             const double f = static_cast<double>(gb[i]) - xi;
             const Stored s = static_cast<Stored>(xi - static_cast<double>(xp[i]));
@@ -144,31 +144,29 @@ class Lbfgs {
             Sn[i] = s;
             Zn[i] = z;
             fb[i] = f;
-            ss += static_cast<double>(s) * static_cast<double>(s);
-            yy += y * y;
-            sy += static_cast<double>(s) * y;
-            zy += static_cast<double>(z) * y;
-          }
-          acc[2 * kMaxMemory] += ss;
-          acc[2 * kMaxMemory + 1] += yy;
-          acc[2 * kMaxMemory + 2] += sy;
-          acc[2 * kMaxMemory + 3] += zy;
+            ss[l] += static_cast<double>(s) * static_cast<double>(s);
+            yy[l] += y * y;
+            sy[l] += static_cast<double>(s) * y;
+            zy[l] += static_cast<double>(z) * y;
+          });
+          acc[2 * kMaxMemory] += lane_total(ss);
+          acc[2 * kMaxMemory + 1] += lane_total(yy);
+          acc[2 * kMaxMemory + 2] += lane_total(sy);
+          acc[2 * kMaxMemory + 3] += lane_total(zy);
         } else {
-#pragma omp simd
           for (int i = 0; i < nb; ++i) fb[i] = static_cast<double>(gb[i]) - static_cast<double>(xb[i]);
         }
         for (int t = 0; t < count_ + (record ? 1 : 0); ++t) {  // no slots unless recording
           const int j = t < count_ ? (first_ + t) % m : slot;
           const Stored* Sj = S + j * N_ + b0;
           const Stored* Zj = Z + j * N_ + b0;
-          double sg = 0, zg = 0;
-#pragma omp simd reduction(+ : sg, zg)
-          for (int i = 0; i < nb; ++i) {
-            sg += static_cast<double>(Sj[i]) * gr[i];
-            zg += static_cast<double>(Zj[i]) * gr[i];
-          }
-          acc[j] += sg;
-          acc[kMaxMemory + j] += zg;
+          double sg[kSumLanes] = {}, zg[kSumLanes] = {};
+          for_each_lane(nb, [&](int i, int l) {
+            sg[l] += static_cast<double>(Sj[i]) * gr[i];
+            zg[l] += static_cast<double>(Zj[i]) * gr[i];
+          });
+          acc[j] += lane_total(sg);
+          acc[kMaxMemory + j] += lane_total(zg);
         }
       }
     };
@@ -223,30 +221,27 @@ class Lbfgs {
     Scalar* xt = trial_.data();
     auto pass2 = [&](Eigen::Index i0, Eigen::Index i1, double* acc) {
       double d[kBlock];
-      double slope = 0;
+      double slope[kSumLanes] = {};
       for (Eigen::Index b0 = i0; b0 < i1; b0 += kBlock) {
         const int nb = static_cast<int>(std::min<Eigen::Index>(kBlock, i1 - b0));
         const double* fb = f_now + b0;
-#pragma omp simd
         for (int i = 0; i < nb; ++i) d[i] = fb[i];
         for (int t = 0; t < count_; ++t) {
           const int j = (first_ + t) % m;
           const Stored* Sj = S + j * N_ + b0;
           const Stored* Zj = Z + j * N_ + b0;
           const double cz = coef_z[j], cs = coef_s[j];
-#pragma omp simd
           for (int i = 0; i < nb; ++i) d[i] += cz * static_cast<double>(Zj[i]) - cs * static_cast<double>(Sj[i]);
         }
         const Scalar* xb = x + b0;
         const double* gr = grad + b0;
         Scalar* xtb = xt + b0;
-#pragma omp simd reduction(+ : slope)
-        for (int i = 0; i < nb; ++i) {
+        for_each_lane(nb, [&](int i, int l) {
           xtb[i] = static_cast<Scalar>(static_cast<double>(xb[i]) + d[i]);
-          slope += gr[i] * d[i];
-        }
+          slope[l] += gr[i] * d[i];
+        });
       }
-      acc[0] += slope;
+      acc[0] += lane_total(slope);
     };
     double slope[kSums] = {};
     parallel_sum(pass2, slope);

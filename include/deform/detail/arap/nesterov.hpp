@@ -82,9 +82,6 @@ class Nesterov {
       const int parts = part_count(n, threads_, kParallelFrom);
       parallel_parts(threads_, parts, [&](int p) {
         const long b0 = part_begin(n, p, parts), b1 = part_begin(n, p + 1, parts);
-#ifdef _OPENMP
-#pragma omp simd
-#endif
         for (long i = b0; i < b1; ++i) y[i] = gi[i] + b * (gi[i] - x[i]);
       });
     }

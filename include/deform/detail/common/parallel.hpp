@@ -6,24 +6,14 @@
 #include <exception>
 
 #include "deform/detail/common/compiler.hpp"
+#include "deform/detail/common/thread_count.hpp"
 #include "deform/detail/common/worker_pool.hpp"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace deform::detail {
 
-/// Threads for an option's value: n > 0 is n; 0 is OpenMP's default
-/// (OMP_NUM_THREADS, else the cores); 1 without OpenMP.
-inline int resolve_threads(int requested) {
-#ifdef _OPENMP
-  return requested > 0 ? requested : omp_get_max_threads();
-#else
-  (void)requested;
-  return 1;
-#endif
-}
+/// Threads for an option's value: n > 0 is n; 0 is default_thread_count()
+/// (DEFORM_NUM_THREADS, OMP_NUM_THREADS, else the CPUs this process may use).
+inline int resolve_threads(int requested) { return requested > 0 ? requested : default_thread_count(); }
 /// The one thread-count rule of the options structs: `parallel` false is one
 /// thread, else resolve_threads(requested).
 inline int resolve_threads(bool parallel, int requested) { return parallel ? resolve_threads(requested) : 1; }
