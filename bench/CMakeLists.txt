@@ -12,9 +12,9 @@ foreach(src IN LISTS DEFORM_BENCH_SOURCES)
   deform_add_bench(${name} ${src} deform_dev_compiled)
 endforeach()
 
-# The rotation kernels pick their SIMD width at compile time, so the speed bars
-# are also measured for the ISA most users have: AVX2 + FMA (x86-64-v3), beside
-# the native build (AVX-512 where the machine has it). Its CSV gets a suffix.
+# The rotation kernels pick their SIMD level at run time (DEFORM_SIMD=avx2
+# lowers it); this build measures the rest of the code as a user who builds for
+# x86-64-v3 (AVX2 + FMA) gets it, beside the native build. Its CSV gets a suffix.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-march=x86-64-v3 DEFORM_HAS_X86_64_V3)
 if(DEFORM_HAS_X86_64_V3)

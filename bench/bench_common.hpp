@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <deform/simd.hpp>
+
 namespace bench {
 
 using Clock = std::chrono::steady_clock;
@@ -95,10 +97,13 @@ inline std::string machine_description() {
   std::ostringstream s;
   s << cpu << "; compiler " << __VERSION__;
 #ifdef __AVX512F__
-  s << "; AVX-512";
+  s << "; compiled for AVX-512";
 #elif defined(__AVX2__)
-  s << "; AVX2";
+  s << "; compiled for AVX2";
+#else
+  s << "; compiled without -march";
 #endif
+  s << "; kernels run " << deform::simd_isa() << " (CPU " << deform::cpu_simd_isa() << ")";
 #ifdef NDEBUG
   s << "; NDEBUG";
 #endif

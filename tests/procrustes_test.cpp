@@ -43,6 +43,8 @@ void check_class(RotationInput c) {
     Rb[i] = R0 * turn;
     deform::detail::store_quaternion(deform::detail::matrix_to_quaternion(Rb[i].template cast<double>()), &q[4 * i]);
   }
+  const Mats<Scalar, 3> starts = Rb;
+  const std::vector<float> q_starts = q;
   check_bar<Scalar, 3>(M, Rw, "warm from 0.05 rad");
   check_bar<Scalar, 3>(M, Rr, "warm from a random rotation");
   deform::closest_rotations_warm<Scalar, 3>(M.data(), Rb.data(), M.size());
@@ -53,6 +55,19 @@ void check_class(RotationInput c) {
   for (std::size_t i = 0; i < M.size(); ++i) {  // the state moved on to the results
     const Eigen::Vector4d qi(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
     CHECK((deform::detail::quaternion_matrix(qi) - Rq[i].template cast<double>()).cwiseAbs().maxCoeff() <= 1e-6);
+  }
+  // the batches at every SIMD level this CPU runs, whatever the process's own
+  for (int l = 0; l <= static_cast<int>(deform::detail::detect_simd_level()); ++l) {
+    const auto level = static_cast<deform::detail::SimdLevel>(l);
+    INFO("SIMD level " << deform::detail::simd_level_name(level));
+    Mats<Scalar, 3> R(M.size()), W = starts, Q(M.size());
+    std::vector<float> qs = q_starts;
+    deform::detail::closest_rotations_fast3_at<Scalar>(level, M.data(), R.data(), M.size());
+    check_bar<Scalar, 3>(M, R, "batch at this level");
+    deform::detail::closest_rotations_warm3_at<Scalar>(level, M.data(), W.data(), M.size());
+    check_bar<Scalar, 3>(M, W, "batch warm at this level");
+    deform::detail::closest_rotations_warm3_quat_at<Scalar>(level, M.data(), qs.data(), Q.data(), M.size());
+    check_bar<Scalar, 3>(M, Q, "batch warm from quaternions at this level");
   }
   // approximate methods: always a proper rotation, finite time
   for (RotationMethod method : kApprox) {

@@ -102,11 +102,12 @@ Status closest_rotation(const Eigen::Matrix<Scalar, Dim, Dim>& M, Eigen::Matrix<
 }
 
 /// Batch form: R[i] = closest_rotation(M[i], method) for i < n (M and R are
-/// arrays of n matrices; they may alias). With method Fast, 3D, and AVX2 or
-/// AVX-512 enabled at compile time, 4 or 8 matrices are processed per SIMD
-/// group (QCP in double lanes, the certificate per lane, failing lanes redone
-/// by the scalar path), so every element meets the same bar as the scalar
-/// call. Float batches certify each lane to 1e-8 |M|_F before rounding to
+/// arrays of n matrices; they may alias). With method Fast, 3D, on a CPU with
+/// AVX2 or AVX-512 (chosen at run time, whatever -march built the caller:
+/// deform::simd_isa(), deform/simd.hpp), 4 or 8 matrices are processed per
+/// SIMD group, two groups side by side where there are enough (QCP in
+/// double lanes, the certificate per lane, failing lanes redone by the
+/// scalar path), so every element meets the same bar as the scalar call. Float batches certify each lane to 1e-8 |M|_F before rounding to
 /// float (kQcpCertTolFloat), which needs fewer Newton steps. `threads` > 1
 /// splits the range over the library's worker threads (from 512 matrices a
 /// thread); the first such call starts the workers.
@@ -150,7 +151,7 @@ Eigen::Matrix<Scalar, Dim, Dim> closest_rotation_warm(const Eigen::Matrix<Scalar
 }
 
 /// Batch warm start: R_inout holds last step's rotations on entry (n of them;
-/// M and R_inout may be the same array). 3D with AVX2/AVX-512: the warm kernel on
+/// M and R_inout may be the same array). 3D on AVX2/AVX-512 CPUs: the warm kernel on
 /// SIMD lanes (as closest_rotations), each element certified or redone cold.
 template <class Scalar, int Dim>
 void closest_rotations_warm(const Eigen::Matrix<Scalar, Dim, Dim>* M, Eigen::Matrix<Scalar, Dim, Dim>* R_inout,

@@ -9,6 +9,8 @@ struct FlagsProbe {
   std::size_t blas_size;    // sizeof(detail::BlasThreads)
   double lane_sum;          // a for_each_lane sum over fixed data
   bool openmp;              // whether this TU was built with -fopenmp
+  unsigned long long rotations_hash;  // the bits of a batch of closest rotations
+  const char* isa;          // deform::simd_isa()
 };
 
 FlagsProbe probe_with_flags();

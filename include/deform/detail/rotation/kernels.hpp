@@ -83,20 +83,6 @@ inline Mat3d from_row_major(const double (&r)[9]) {
   return R;
 }
 
-/// Certificate tolerance of the QCP fast path, relative to |M|_F: accept when
-/// |lambda_newton - tr(R^T M)| <= tol |M|_F. lambda_newton >= lambda_max up to
-/// rounding (Newton from above), so this bounds the suboptimality.
-constexpr double kQcpCertTol = 2e-14;
-constexpr double kQcpStepTol = 1e-8;   ///< first try: stop after a step below this (relative);
-                                       ///< quadratic convergence leaves ~1e-14
-constexpr double kQcpStepTol2 = 1e-13; ///< second try (certificate failed): run to rounding
-constexpr int kQcpMaxIter = 16;        ///< cap per try: clustered roots converge linearly
-/// Float batches round the result to float (relative error ~6e-8), so their
-/// double lanes stop Newton after a relative step below 1e-5 (quadratic
-/// convergence leaves ~1e-10) and certify to 1e-8 |M|_F; failing lanes still
-/// get the full double path.
-constexpr double kQcpStepTolFloat = 1e-5;
-constexpr double kQcpCertTolFloat = 1e-8;
 
 /// Unchecked QCP on a scaled M (max |M_ij| ~ 1). Returns true when certified.
 inline bool rotation_qcp_scaled(const Mat3d& Ms, Mat3d& R, int* iterations = nullptr) {
@@ -161,15 +147,10 @@ inline Mat3d rotation_fast3(const Mat3d& M, RotationPath& path) {
     sc = pow2_inverse_scale(mx);
     for (double& v : m) v *= sc;
   }
-  QcpLanes<double> out;
-  bool ok = qcp_kernel(m, kQcpMaxIter, kQcpStepTol, kQcpCertTol, out);
-  if (!ok) {  // second try from where Newton stopped
-    const double restart = out.lambda;
-    ok = qcp_kernel(m, kQcpMaxIter, kQcpStepTol2, kQcpCertTol, out, &restart);
-  }
-  if (ok) {
+  double r[9];
+  if (qcp_fast_at(simd_level(), m, r)) {
     path = RotationPath::Fast;
-    return from_row_major(out.r);
+    return from_row_major(r);
   }
   path = RotationPath::Fallback;
   return rotation_jacobi_svd<double, 3>(Mat3d(M * sc));
@@ -263,9 +244,6 @@ inline Mat3d rotation_mueller(const Mat3d& M, Eigen::Vector4d q, int max_iter, i
   return R;
 }
 
-/// Certificate tolerance of the warm start: relative suboptimality bound
-/// (Kato-Temple, see warm_kernel) <= this times |M|_F.
-constexpr double kWarmSubTol = 1e-15;
 
 /// Warm start from R_prev (warm_kernel: one solve, one Newton step, certified).
 /// Returns false (the caller runs the cold method) when R_prev is not
@@ -279,7 +257,7 @@ inline bool rotation_warm3(const Mat3d& M, const Mat3d& R_prev, Mat3d& R, double
   // orthonormal fails the kernel's own test (|P| > 1e154 may flag overflow)
   if (!(mx > 1e-30 && mx < 1e30)) return false;
   double r[9];  // R may alias M or R_prev
-  if (!warm_kernel<true>(m, p, orth_tol, kWarmSubTol, r)) return false;
+  if (!qcp_warm_at(simd_level(), m, p, orth_tol, r)) return false;
   for (int k = 0; k < 9; ++k) R.data()[k] = r[k];
   return true;
 }
