@@ -1,9 +1,12 @@
 // What a user sees first: one compute() and one solve (ARAP, 10 iterations)
 // or one compute() and 10 steps (explicit shape matching), each in a fresh
-// process, with the default threading against one thread, on an idle machine
-// and with one busy spin loop per core.
+// process, with the default threading against one thread and against the
+// default threading with OPENBLAS_NUM_THREADS=1, on an idle machine and with
+// one busy spin loop per core.
 //
-//   bench_first_use [--quick|--full] [--out DIR]     driver: writes DIR/first_use.csv
+//   bench_first_use [--quick|--full] [--out DIR] [--scene KIND:SCENE]...
+//                                                   driver: writes DIR/first_use.csv
+//                                                   (--scene: only these, e.g. arap:grid:6000)
 //   bench_first_use --one arap|sm SCENE default|1    one fresh run: prints one CSV row
 //   bench_first_use --dump SCENE OUT.obj             writes a generated scene's mesh
 //
@@ -26,6 +29,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
+#include "bench_handles.hpp"
 
 namespace {
 
@@ -51,33 +55,6 @@ bool scene_mesh(const std::string& scene, Eigen::MatrixXd& V, Eigen::MatrixXi& F
   return false;
 }
 
-/// deform-arap's first example: y < 0.15 fixed, y > 0.85 turned 45 degrees
-/// about y and moved by a quarter of the diagonal (normalised coordinates;
-/// x for the generated strips, which lie in z = 0).
-void cli_handles(const Eigen::MatrixXd& V, std::vector<int>& h, Eigen::MatrixXd& P) {
-  const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
-  const int axis = (hi - lo)(1) >= (hi - lo)(0) ? 1 : 0;
-  const double diag = (hi - lo).norm();
-  std::vector<int> moved;
-  for (int i = 0; i < V.rows(); ++i) {
-    const double t = (V(i, axis) - lo(axis)) / (hi(axis) - lo(axis));
-    if (t < 0.15) h.push_back(i);
-    if (t > 0.85) moved.push_back(i);
-  }
-  const std::size_t n_fixed = h.size();
-  h.insert(h.end(), moved.begin(), moved.end());
-  Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
-  for (int i : moved) c += V.row(i);
-  c /= std::max<double>(1, moved.size());
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  P.resize(static_cast<Eigen::Index>(h.size()), 3);
-  for (std::size_t k = 0; k < h.size(); ++k) {
-    const Eigen::RowVector3d v = V.row(h[k]);
-    P.row(static_cast<Eigen::Index>(k)) =
-        k < n_fixed ? v : Eigen::RowVector3d((v - c) * R.transpose() + c + Eigen::RowVector3d(0, 0, 0.25 * diag));
-  }
-}
-
 int run_one(const std::string& kind, const std::string& scene, const std::string& threads) {
   const bool one = threads == "1";
   if (kind == "arap") {
@@ -85,7 +62,7 @@ int run_one(const std::string& kind, const std::string& scene, const std::string
     Eigen::MatrixXi F;
     if (!scene_mesh(scene, V, F)) return 2;
     std::vector<int> h;
-    cli_handles(V, h, P);
+    bench::cli_handles(V, h, P);
     deform::ArapOptions o;  // the defaults, but a fixed iteration count, as libigl's peer runs
     o.max_iterations = kArapIterations;
     o.tolerance = 0;
@@ -124,14 +101,16 @@ int run_one(const std::string& kind, const std::string& scene, const std::string
   return 2;
 }
 
-/// Runs this binary with args in a fresh process; returns its stdout.
-std::string fresh(const std::vector<std::string>& args) {
+/// Runs this binary with args in a fresh process (with the environment
+/// setting `env`, NAME=VALUE, if given); returns its stdout.
+std::string fresh(const std::vector<std::string>& args, const char* env = nullptr) {
   int pipefd[2];
   if (pipe(pipefd) != 0) return "";
   const pid_t pid = fork();
   if (pid == 0) {
     dup2(pipefd[1], 1);
     close(pipefd[0]);
+    if (env) putenv(const_cast<char*>(env));
     std::vector<char*> argv;
     static char self[] = "/proc/self/exe";
     argv.push_back(self);
@@ -179,36 +158,52 @@ int main(int argc, char** argv) {
     Eigen::MatrixXi F;
     return scene_mesh(argv[2], V, F) && deform::write_obj(argv[3], V, F).ok() ? 0 : 1;
   }
-  const bench::Args args = bench::parse_args(argc, argv);
-  const std::string meshes = DEFORM_SHARED_MESHES;
   std::vector<std::pair<std::string, std::string>> scenes;  // (kind, scene)
+  std::vector<char*> rest{argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--scene") == 0 && i + 1 < argc) {
+      const std::string ks = argv[++i];
+      const auto colon = ks.find(':');
+      if (colon != std::string::npos) scenes.push_back({ks.substr(0, colon), ks.substr(colon + 1)});
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  const bench::Args args = bench::parse_args(static_cast<int>(rest.size()), rest.data());
+  const std::string meshes = DEFORM_SHARED_MESHES;
+  const bool chosen = !scenes.empty();
   for (const char* m : {"spot", "teapot", "nefertiti"}) {
     const std::string path = meshes + "/" + m + ".obj";
-    if (access(path.c_str(), R_OK) == 0 && (!args.quick() || std::string(m) == "spot")) scenes.push_back({"arap", path});
+    if (!chosen && access(path.c_str(), R_OK) == 0 && (!args.quick() || std::string(m) == "spot"))
+      scenes.push_back({"arap", path});
   }
   std::vector<int> sizes = {1000, 10000, 100000};
   if (args.quick()) sizes = {1000};
   if (args.full()) sizes.push_back(1000000);
+  if (chosen) sizes.clear();
   for (int n : sizes) scenes.push_back({"arap", "grid:" + std::to_string(n)});
   for (int n : sizes) scenes.push_back({"arap", "tube:" + std::to_string(n)});
   for (int n : sizes) scenes.push_back({"sm", "cube:" + std::to_string(n)});
   const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
   bench::Csv csv(args.out + "/first_use.csv",
                  "kind,scene,vertices,load,threads,compute_s,solve_s,iterations,repeats");
-  std::printf("%-5s %-28s %8s %-5s %11s %11s %11s %11s\n", "kind", "scene", "n", "load", "compute 1t", "default/1t",
-              "solve 1t", "default/1t");
+  std::printf("# %s\n", bench::machine_description().c_str());
+  std::printf("%-5s %-28s %8s %-5s %11s %11s %11s %11s %11s %11s\n", "kind", "scene", "n", "load", "compute 1t",
+              "default/1t", "default/b1", "solve 1t", "default/1t", "default/b1");
   for (const auto& [kind, scene] : scenes) {
     for (const bool busy : {false, true}) {
-      double median[2][2] = {};  // [threads default, 1][compute, solve]
+      // [threads default, 1, default with OPENBLAS_NUM_THREADS=1][compute, solve]
+      double median[3][2] = {};
       long n = 0;
       int iterations = 0;
-      std::vector<double> c[2], s[2];
+      std::vector<double> c[3], s[3];
+      static char blas_one[] = "OPENBLAS_NUM_THREADS=1";
       for (int r = 0; r < kRepeats; ++r)
-        for (int t = 0; t < 2; ++t) {  // interleaved, so that drift reaches both alike
+        for (int t = 0; t < 3; ++t) {  // interleaved, so that drift reaches all alike
           std::string out;
           {
             const Spinners load(busy ? cores : 0);
-            out = fresh({"--one", kind, scene, t == 0 ? "default" : "1"});
+            out = fresh({"--one", kind, scene, t == 1 ? "1" : "default"}, t == 2 ? blas_one : nullptr);
           }
           double ci = 0, si = 0;
           if (std::sscanf(out.c_str(), "%ld,%lf,%lf,%d", &n, &ci, &si, &iterations) != 4) {
@@ -218,15 +213,17 @@ int main(int argc, char** argv) {
           c[t].push_back(ci);
           s[t].push_back(si);
         }
-      for (int t = 0; t < 2; ++t) {
+      const char* label[3] = {"default", "1", "default_blas1"};
+      for (int t = 0; t < 3; ++t) {
         median[t][0] = bench::median(c[t]);
         median[t][1] = bench::median(s[t]);
-        csv.row(kind, scene.substr(scene.find_last_of('/') + 1), n, busy ? "busy" : "idle", t == 0 ? "default" : "1",
-                median[t][0], median[t][1], iterations, kRepeats);
+        csv.row(kind, scene.substr(scene.find_last_of('/') + 1), n, busy ? "busy" : "idle", label[t], median[t][0],
+                median[t][1], iterations, kRepeats);
       }
-      std::printf("%-5s %-28s %8ld %-5s %10.4fs %11.3f %10.4fs %11.3f\n", kind.c_str(),
+      std::printf("%-5s %-28s %8ld %-5s %10.4fs %11.3f %11.3f %10.4fs %11.3f %11.3f\n", kind.c_str(),
                   scene.substr(scene.find_last_of('/') + 1).c_str(), n, busy ? "busy" : "idle", median[1][0],
-                  median[0][0] / median[1][0], median[1][1], median[0][1] / median[1][1]);
+                  median[0][0] / median[1][0], median[0][0] / median[2][0], median[1][1],
+                  median[0][1] / median[1][1], median[0][1] / median[2][1]);
       std::fflush(stdout);
     }
   }
