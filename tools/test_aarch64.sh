@@ -3,7 +3,7 @@
 # g++-aarch64-linux-gnu, static) and run under qemu-user: the portable and
 # scalar paths on the ISA that has neither AVX2 nor AVX-512. Not part of CI
 # (each test compiles in about half a minute under the cross compiler).
-#   tools/test_aarch64.sh [BUILD_DIR]
+#   tools/test_aarch64.sh [BUILD_DIR [TEST.cpp...]]   (default: every test listed below)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-build-aarch64}
@@ -27,6 +27,7 @@ tests=(
   tests/detail/numerics/symmetric_eigen_test.cpp tests/detail/numerics/union_find_test.cpp
   tests/detail/rotation/quaternion_test.cpp tests/detail/shape_matching/lattice_test.cpp
 )
+if (($# > 1)); then tests=("${@:2}"); fi
 cxx=(aarch64-linux-gnu-g++ -std=c++17 -O2 -DNDEBUG -Wall -Wextra -Iinclude -Itests -Itests/support
      -isystem /usr/include/eigen3 "-DDEFORM_SHARED_DIR=\"$(cd .. && pwd)/shared\"")
 # GCC 12's -Wmaybe-uninitialized false positive in Eigen's long double casts
@@ -40,7 +41,7 @@ for t in "${tests[@]}"; do
   "${cxx[@]}" -c "$t" -o "$out/$name.o"
   aarch64-linux-gnu-g++ -static "$out/catch_main.o" "$out/$name.o" -o "$out/$name" -lpthread
   if qemu-aarch64 -L /usr/aarch64-linux-gnu "$out/$name" >"$out/$name.log" 2>&1; then
-    echo "passed: $name ($(tail -2 "$out/$name.log" | grep -o '[0-9]* assertions in [0-9]* test cases' || true))"
+    echo "passed: $name ($(tail -2 "$out/$name.log" | grep -o '[0-9]* assertions\? in [0-9]* test cases\?' || true))"
   else
     echo "FAILED: $name (see $out/$name.log)"
     failed=1

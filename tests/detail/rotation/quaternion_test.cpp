@@ -20,14 +20,14 @@ long double worst_error(const Eigen::Matrix3d& M, const double (&r)[9]) {
 
 }  // namespace
 
-TEST_CASE("qcp_fast_at and qcp_warm_at: at every level this CPU runs, what is certified meets the bar", "[procrustes][simd]") {
+TEST_CASE("qcp_fast_at and qcp_warm_at: at every level this CPU runs (the portable one too), what is certified meets the bar", "[procrustes][simd]") {
   deform_test::RotationInputGenerator<double, 3> gen(11);
   for (auto c : {deform_test::RotationInput::Gaussian, deform_test::RotationInput::NearRotation,
                  deform_test::RotationInput::Stretch, deform_test::RotationInput::NegDet,
                  deform_test::RotationInput::NearEqual}) {
     INFO("inputs " << deform_test::to_string(c));
     const auto M = gen.make(c, 200);
-    for (int l = 1; l <= static_cast<int>(deform::detail::detect_simd_level()); ++l) {
+    for (int l = 0; l <= static_cast<int>(deform::detail::detect_simd_level()); ++l) {
       const auto level = static_cast<SimdLevel>(l);
       INFO("SIMD level " << deform::detail::simd_level_name(level));
       int agree = 0;
