@@ -4,6 +4,8 @@
 # (5 rounds), printing each round, then a table of the medians and of the
 # median new/old ratio of each pair of rounds (bench/compare/summarize.py).
 # Usage: bench/compare/old_vs_new.sh OLD_REV [ROUNDS]
+# ARCH_FLAGS (default "-march=native -fopenmp") replaces the ISA and OpenMP
+# flags: ARCH_FLAGS= measures both trees as a user's Release build gets them.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 old=${1:?usage: bench/compare/old_vs_new.sh OLD_REV [ROUNDS]}
@@ -11,7 +13,8 @@ rounds=${2:-5}
 work=$(mktemp -d)
 trap 'git worktree remove --force "$work/old" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
 git worktree add --detach "$work/old" "$old" >/dev/null
-flags="-std=c++17 -O3 -DNDEBUG -march=native -fopenmp -I/usr/include/eigen3 -I/usr/include/suitesparse"
+arch=${ARCH_FLAGS--march=native -fopenmp}
+flags="-std=c++17 -O3 -DNDEBUG $arch -I/usr/include/eigen3 -I/usr/include/suitesparse -pthread"
 g++ $flags -I"$work/old/include" bench/compare/old_vs_new.cpp -o "$work/old_bin" -lcholmod
 g++ $flags -Iinclude bench/compare/old_vs_new.cpp -o "$work/new_bin" -lcholmod
 for _ in $(seq "$rounds"); do
